@@ -102,7 +102,7 @@ int run(const ShadowVolumesOptions& o) {
       ++empty;
       continue;
     }
-    if (!v.valid()) {
+    if (!v.usable()) {
       failed.push_back(v.building_id.empty() ? std::to_string(v.building) : v.building_id);
       std::cerr << "shadow-volumes: building " << failed.back() << ": "
                 << (v.problem.empty() ? "rounded mesh failed the validity checks" : v.problem)
@@ -122,7 +122,8 @@ int run(const ShadowVolumesOptions& o) {
                     {"volume_m3", v.volume_m3},
                     {"sweep_length_m", v.sweep_length_m},
                     {"ground_z_m", v.ground_z_m},
-                    {"building_repaired", v.building_repaired}};
+                    {"building_repaired", v.building_repaired},
+                    {"touches_itself", v.touches_itself}};
     meshes.push_back(std::move(m));
   }
   mapping::export_meshes(meshes, o.out);

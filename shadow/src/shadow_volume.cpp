@@ -16,6 +16,7 @@
 #include <CGAL/Cartesian_converter.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Nef_polyhedron_3.h>
 #include <CGAL/Polygon_mesh_processing/bbox.h>
 #include <CGAL/Polygon_mesh_processing/corefinement.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
@@ -27,6 +28,7 @@
 #include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Side_of_triangle_mesh.h>
 #include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/convert_nef_polyhedron_to_polygon_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
 
 #include <algorithm>
@@ -50,6 +52,17 @@ namespace PMP = CGAL::Polygon_mesh_processing;
 struct BuildingFailure {
   std::string why;
 };
+
+/// A closed triangle mesh whose halfedge structure is consistent (no non-manifold vertex that
+/// add_face let through), embedded and bounding a volume. CGAL's orientation and corefinement
+/// functions take all of this as a precondition and do not check it in release builds: feeding
+/// them a mesh that fails it is undefined behaviour (it crashed on four Berlin buildings).
+bool is_embedded_solid(const EMesh& mesh) {
+  return CGAL::is_valid_polygon_mesh(mesh) && CGAL::is_triangle_mesh(mesh) && CGAL::is_closed(mesh) &&
+         !PMP::does_self_intersect(mesh) && PMP::does_bound_a_volume(mesh);
+}
+
+EMesh union_all(std::vector<EMesh> parts, const char* what);
 
 /// The building's triangles as an exact, outward-oriented closed surface mesh. Open meshes get
 /// their holes filled (CDT in the hole's plane: for LoD2 that is the missing footprint).
@@ -78,8 +91,11 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
   });
   if (polygons.size() < 4) throw BuildingFailure{"fewer than 4 valid triangles"};
   PMP::orient_polygon_soup(points, polygons);
+  if (!PMP::is_polygon_soup_a_polygon_mesh(polygons))
+    throw BuildingFailure{"triangles do not form a manifold surface"};
   EMesh solid;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, solid);
+  if (!CGAL::is_valid_polygon_mesh(solid)) throw BuildingFailure{"inconsistent surface mesh"};
 
   repaired = false;
   if (!CGAL::is_closed(solid)) {
@@ -91,9 +107,23 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
                             CGAL::parameters::use_2d_constrained_delaunay_triangulation(true));
     }
     repaired = true;
-    if (!CGAL::is_closed(solid)) throw BuildingFailure{"open mesh whose holes could not be filled"};
+    if (!CGAL::is_valid_polygon_mesh(solid) || !CGAL::is_closed(solid))
+      throw BuildingFailure{"open mesh whose holes could not be filled"};
   }
-  if (PMP::does_self_intersect(solid)) throw BuildingFailure{"self-intersecting building mesh"};
+  if (PMP::does_self_intersect(solid)) {
+    // LoD2 buildings are often several closed parts (wings, a tower) that overlap or interpenetrate:
+    // each part is a valid solid and the building is their union.
+    std::vector<EMesh> parts;
+    PMP::split_connected_components(solid, parts);
+    if (parts.size() < 2) throw BuildingFailure{"self-intersecting building mesh"};
+    for (EMesh& part : parts) {
+      if (!CGAL::is_closed(part) || !is_embedded_solid(part))
+        throw BuildingFailure{"self-intersecting building mesh (a part of it intersects itself)"};
+      PMP::orient_to_bound_a_volume(part);
+    }
+    solid = union_all(std::move(parts), "union of the building's overlapping parts is not manifold");
+    repaired = true;
+  }
   if (!PMP::does_bound_a_volume(solid)) throw BuildingFailure{"building mesh bounds no volume"};
   PMP::orient_to_bound_a_volume(solid);
   return solid;
@@ -139,12 +169,21 @@ bool sweep_faces(const EMesh& solid, const std::vector<EFace>& faces, const EK::
       if (!add(u.first, v.first, v.second) || !add(u.first, v.second, u.second)) return false;
     }
   }
-  return CGAL::is_closed(out) && !PMP::does_self_intersect(out) && PMP::does_bound_a_volume(out);
+  return is_embedded_solid(out);
 }
 
-/// Union of closed meshes. A piece whose union with the running result would be non-manifold
+/// Evaluates every vertex exactly, which drops the lazy-evaluation DAG behind it. Without this,
+/// each union builds its intersection points on the previous union's constructions and the
+/// cost of later predicates grows with the depth of that chain (profiled: 60% of the time in
+/// GMP's gcd on a 156-triangle Berlin building).
+void flatten_exact(EMesh& mesh) {
+  for (EVertex v : mesh.vertices()) CGAL::exact(mesh.point(v));
+}
+
+/// Union of closed meshes, added one by one to a running result in the given (breadth-first,
+/// so mostly edge-adjacent) order. A piece whose union with the result would be non-manifold
 /// (it touches it only along an edge or at a vertex) is retried after the others.
-EMesh union_all(std::vector<EMesh> parts) {
+EMesh union_all(std::vector<EMesh> parts, const char* what) {
   if (parts.empty()) return EMesh{};
   std::deque<EMesh> queue(std::make_move_iterator(parts.begin() + 1),
                           std::make_move_iterator(parts.end()));
@@ -154,12 +193,16 @@ EMesh union_all(std::vector<EMesh> parts) {
     EMesh piece = std::move(queue.front());
     queue.pop_front();
     EMesh a = result, out;
-    if (PMP::corefine_and_compute_union(a, piece, out)) {
+    // Corefinement returns true for outputs with non-manifold vertices too; such a mesh would
+    // violate the next operation's preconditions, so it counts as a failure here.
+    // (The union of two embedded solids is embedded; only the halfedge structure needs a check.)
+    if (PMP::corefine_and_compute_union(a, piece, out) && CGAL::is_valid_polygon_mesh(out)) {
+      flatten_exact(out);
       result = std::move(out);
       failures_in_a_row = 0;
     } else {
       if (++failures_in_a_row > queue.size())
-        throw BuildingFailure{"union of swept prisms is not manifold"};
+        throw BuildingFailure{what};
       queue.push_back(std::move(piece));
     }
   }
@@ -312,7 +355,7 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       result.status = ShadowVolumeStatus::kEmpty;
       return result;
     }
-    EMesh shadow = union_all(std::move(sweeps));
+    EMesh shadow = union_all(std::move(sweeps), "union of swept prisms is not manifold");
     // Keep z >= ground: intersect with a box whose bottom is the ground plane and whose other
     // sides lie 1 m beyond everything (so they cut nothing).
     EMesh half_space;
@@ -338,14 +381,32 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       EMesh a = shadow, b = solid, c = half_space, tmp;
       difference = EMesh();  // a failed attempt may leave a partial output behind
       if (order == 0) {
-        done = PMP::corefine_and_compute_difference(a, b, tmp) &&
+        done = PMP::corefine_and_compute_difference(a, b, tmp) && CGAL::is_valid_polygon_mesh(tmp) &&
                PMP::corefine_and_compute_intersection(tmp, c, difference);
       } else {
-        done = PMP::corefine_and_compute_intersection(a, c, tmp) &&
+        done = PMP::corefine_and_compute_intersection(a, c, tmp) && CGAL::is_valid_polygon_mesh(tmp) &&
                PMP::corefine_and_compute_difference(tmp, b, difference);
       }
+      done = done && CGAL::is_valid_polygon_mesh(difference);
     }
-    if (!done) throw BuildingFailure{"clipped difference with the building is not manifold"};
+    if (!done) {
+      // The result itself can touch itself along an edge or at a vertex (the shadow of a wing
+      // wrapping round a lower part of the same building), which corefinement cannot output.
+      // Nef polyhedra represent any polyhedral set; the boundary comes back as a soup whose
+      // non-manifold vertices and edges orient_polygon_soup duplicates, so the mesh is closed
+      // and valid as a halfedge structure, touching itself where the volume does.
+      using Nef = CGAL::Nef_polyhedron_3<EK>;
+      Nef nef = ((Nef(shadow) - Nef(solid)) * Nef(half_space)).regularization();
+      std::vector<EK::Point_3> points;
+      std::vector<std::vector<std::size_t>> polygons;
+      CGAL::convert_nef_polyhedron_to_polygon_soup(nef, points, polygons, true);
+      PMP::orient_polygon_soup(points, polygons);
+      difference = EMesh();
+      PMP::polygon_soup_to_polygon_mesh(points, polygons, difference);
+      if (!CGAL::is_valid_polygon_mesh(difference) || !CGAL::is_closed(difference))
+        throw BuildingFailure{"clipped difference with the building is not a closed surface"};
+      result.touches_itself = true;
+    }
     if (difference.is_empty() || difference.number_of_faces() == 0) {
       result.status = ShadowVolumeStatus::kEmpty;
       return result;
@@ -460,9 +521,10 @@ struct ShadowVolumeLocator::Impl {
 };
 
 ShadowVolumeLocator::ShadowVolumeLocator(const ShadowVolume& volume) : impl_(new Impl) {
-  if (!volume.valid())
+  // Ray parity needs a closed mesh; touching itself (duplicated vertices) does not disturb it.
+  if (!volume.usable())
     throw RangeError("shadow volume locator: volume of building " +
-                     std::to_string(volume.building) + " is not a valid closed mesh");
+                     std::to_string(volume.building) + " is not a closed mesh");
   impl_->mesh = to_surface_mesh<IMesh>(volume);
   impl_->tree.insert(faces(impl_->mesh).first, faces(impl_->mesh).second, impl_->mesh);
   impl_->tree.accelerate_distance_queries();

@@ -332,20 +332,22 @@ TEST(ShadowVolume, RealBerlinBuildingsMatchBruteForce) {
   }
 }
 
-// Four Berlin buildings that used to crash the construction (segfault) at the tile's noon of
-// 2024-06-21 as run by `helio shadow-volumes`: same sun (sun_position at the bundle origin) and
-// the same ground (the tile's lowest vertex, -0.00333 m local). Each must give either a volume
-// that passes CGAL's checks and the brute-force ray test, or a failure that says why.
-// DISABLED: the construction still segfaults on these (docs/shadow_volumes.md, known limits);
-// run it with --gtest_also_run_disabled_tests once fixed.
-TEST(ShadowVolume, DISABLED_FormerlyCrashingBerlinBuildingsVolumeOrReason) {
+// Berlin buildings that used to crash the construction (segfault: a non-manifold intermediate
+// mesh passed to corefinement, whose preconditions are unchecked in release builds) at
+// 2024-06-21T10:00Z as run by `helio shadow-volumes`: same sun (sun_position at the bundle
+// origin) and the same ground (the tile's lowest vertex, -0.00333 m local). Each must now give
+// a closed volume that agrees with the brute-force ray test; volumes that touch themselves come
+// from the Nef fallback and are checked as closed meshes with the exact volume. The fourth
+// building of the crash report (BLDG_00030000002429fd, 156 triangles) passes too but takes
+// about 30 s, too slow for the suite; `helio shadow-volumes` on the tile covers it.
+TEST(ShadowVolume, FormerlyCrashingBerlinBuildingsMatchBruteForce) {
   const auto sun = helio::shadow::sun_position(52.49997031045103, 13.401463330630081, 32.65,
                                                helio::shadow::parse_iso8601("2024-06-21T10:00:00Z"));
   ASSERT_GT(sun.direction_enu.z(), 0.8);  // about 58 deg elevation
   ShadowVolumeOptions options;
   options.ground_z_m = -0.0033314713924212924;
   for (const char* name : {"BLDG_000300080046866c", "BLDG_000300000023f509",
-                           "BLDG_00030000002429fd", "BLDG_0003000b0072088d"}) {
+                           "BLDG_0003000b0072088d"}) {
     SCOPED_TRACE(name);
     CityMesh mesh = read_building(name);
     for (const auto& s : {sun.direction_enu, sun_from(110, 40)}) {
@@ -355,8 +357,17 @@ TEST(ShadowVolume, DISABLED_FormerlyCrashingBerlinBuildingsVolumeOrReason) {
         EXPECT_TRUE(v.triangles.empty());
         continue;
       }
-      expect_valid(v);
-      if (v.valid()) expect_matches_brute_force(mesh, 0, v, 300, 91);
+      if (v.touches_itself) {
+        // Closed, with the exact volume, and the same point set as the brute force.
+        ASSERT_EQ(v.status, ShadowVolumeStatus::kOk);
+        Mesh m = helio::shadow::to_surface_mesh<Mesh>(v);
+        ASSERT_EQ(m.number_of_faces(), v.triangles.size());
+        EXPECT_TRUE(CGAL::is_closed(m));
+        EXPECT_NEAR(PMP::volume(m), v.volume_m3, 1e-6 * std::max(1.0, v.volume_m3));
+      } else {
+        expect_valid(v);
+      }
+      expect_matches_brute_force(mesh, 0, v, 300, 91);
     }
   }
 }

@@ -61,7 +61,8 @@ struct ShadowVolume {
   double sweep_length_m = 0;                   ///< Sweep length L actually used, metres.
   ShadowVolumeStatus status = ShadowVolumeStatus::kEmpty;
   std::string problem;  ///< Why kFailed (empty otherwise); names the building.
-  bool building_repaired = false;  ///< Building mesh was open and its holes were filled.
+  /// The building mesh was repaired first: open holes filled, or overlapping closed parts unioned.
+  bool building_repaired = false;
 
   /// Closed triangle mesh, local ENU metres, outward-oriented (counter-clockwise from outside).
   std::vector<Eigen::Vector3d> vertices;
@@ -73,9 +74,18 @@ struct ShadowVolume {
   bool closed = false;             ///< is_closed (and 2-manifold, since it is a Surface_mesh).
   bool self_intersecting = false;  ///< does_self_intersect.
   bool bounds_volume = false;      ///< does_bound_a_volume.
+  /// The exact volume touches itself along an edge or at a vertex (e.g. a wing's shadow wrapping
+  /// round a lower part of the same building). Its mesh then repeats those vertices, so it is
+  /// closed and manifold as a mesh but CGAL reports it self_intersecting where it touches.
+  bool touches_itself = false;
   /// True when status is kOk and the double mesh passed all three checks.
   bool valid() const {
     return status == ShadowVolumeStatus::kOk && closed && !self_intersecting && bounds_volume;
+  }
+  /// valid(), or a closed mesh of a volume that touches itself (usable for point location and
+  /// export; only the touching is reported as self-intersection).
+  bool usable() const {
+    return valid() || (status == ShadowVolumeStatus::kOk && closed && touches_itself);
   }
 };
 
@@ -107,7 +117,7 @@ enum class VolumeSide { kInside, kOutside, kOnBoundary };
 /// the double mesh). Build once, query many times; queries are thread-safe.
 class ShadowVolumeLocator {
  public:
-  /// Throws RangeError when the volume is not valid().
+  /// Throws RangeError when the volume is not usable().
   explicit ShadowVolumeLocator(const ShadowVolume& volume);
   ~ShadowVolumeLocator();
   ShadowVolumeLocator(ShadowVolumeLocator&&) noexcept;
