@@ -14,16 +14,16 @@ echo "== import the Berlin-Kreuzberg tile (CityGML LoD2) at 1 m"
 "$helio" info "$out/berlin"
 "$helio" export "$out/berlin" --out "$out/berlin.glb"
 
-if "$helio" atlas --help >/dev/null 2>&1; then
-  echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volumes at 16:00"
-  "$helio" atlas "$out/berlin" --start 2026-06-21T00:00:00+02:00 --end 2026-06-22T00:00:00+02:00 \
-    --step 15m --out "$out/berlin-2026-06-21.atlas"
-  "$helio" info "$out/berlin-2026-06-21.atlas"
-  "$helio" sunhours "$out/berlin" --date 2026-06-21 --height 30 --out "$out/berlin-sunhours.png" \
-    --csv "$out/berlin-sunhours.csv"
-fi
-if "$helio" shadow-volumes --help >/dev/null 2>&1; then
-  "$helio" shadow-volumes "$out/berlin" --time 2026-06-21T16:00:00+02:00 --out "$out/berlin-shadows-1600.glb"
-fi
+echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volumes at 16:00"
+"$helio" atlas "$out/berlin" --start 2026-06-21T00:00:00+02:00 --end 2026-06-22T00:00:00+02:00 \
+  --step 15m --out "$out/berlin-2026-06-21.atlas"
+"$helio" info "$out/berlin-2026-06-21.atlas"
+"$helio" sunhours "$out/berlin" --date 2026-06-21 --height 30 --out "$out/berlin-sunhours.png" \
+  --csv "$out/berlin-sunhours.csv"
+"$helio" shadow-volumes "$out/berlin" --time 2026-06-21T16:00:00+02:00 --out "$out/berlin-shadows-1600.glb"
+
+echo "== plan the Berlin mission with every planner (table, compare.json, plots)"
+"$helio" plan "$root/assets/scenarios/berlin_mission.json" --compare --out "$out/plan"
+
 echo "== outputs in $out"
 ls -l "$out"

@@ -81,6 +81,9 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
     mdy[m] = lattice_moves()[m].dy;
     mdz[m] = lattice_moves()[m].dz;
   }
+  std::array<std::int64_t, 9> row_offsets{};
+  for (int dz = -1, i = 0; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy) row_offsets[i++] = (std::int64_t(dz) * ny + dy) * nx;
   Queue q;
   st_[s] = NodeState{0.0, open, s};
   q.push(hw * octile_cells(gc.x() - lat_.coords(s).x(), gc.y() - lat_.coords(s).y(),
@@ -91,6 +94,9 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
     const std::uint32_t u = q.pop().second;
     NodeState& su = st[u];
     if (su.stamp == closed) continue;
+    // The 26 neighbours lie in 9 rows (dy, dz) of the flat array, far apart in memory: start
+    // loading those cache lines now rather than miss on each neighbour in turn.
+    for (std::int64_t row : row_offsets) __builtin_prefetch(st + (std::int64_t(u) + row), 1);
     su.stamp = closed;
     ++out.expanded;
     if (u == goal) {

@@ -66,10 +66,14 @@ int run_scenario(const Args& a) {
   if (a.compare) {
     const Lattice lattice(*world.env, lattice_spec_for(req), no_fly(req));
     std::vector<PlanResult> results;
+    double energy_optimal_s = 0;
     for (const auto& p : planners) {
       auto q = req;
       q.planner = p;
+      // The comparison: RRT* gets the time our exact energy-optimal planner took.
+      if (p == "rrtstar" && energy_optimal_s > 0) q.limits.sampling_time_s = energy_optimal_s;
       results.push_back(plan(*world.env, lattice, q));
+      if (p == "energy_optimal") energy_optimal_s = results.back().planning_time_ms / 1000.0;
       std::cerr << "  " << p << ": " << to_string(results.back().status) << " in "
                 << results.back().planning_time_ms << " ms\n";
     }
