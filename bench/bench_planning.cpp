@@ -85,8 +85,10 @@ void BM_TimeOptimal(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK_CAPTURE(BM_AStar, bucket, QueueKind::Bucket, 1.0)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AStar, radix, QueueKind::Radix, 1.0)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AStar, binary_heap, QueueKind::BinaryHeap, 1.0)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, dijkstra_bucket, QueueKind::Bucket, 0.0)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AStar, dijkstra_radix, QueueKind::Radix, 0.0)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AStar, dijkstra_heap, QueueKind::BinaryHeap, 0.0)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EnergyOptimal)->Unit(benchmark::kMillisecond)->Iterations(1);

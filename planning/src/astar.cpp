@@ -3,6 +3,7 @@
 #include "helio/planning/radix_heap.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -45,6 +46,55 @@ class RadixQueue {
   RadixHeap<std::uint32_t> h_;
 };
 
+/// Bucket queue over f for a monotone search: bucket b holds keys in [b*width, (b+1)*width), a
+/// circular array of them covers the largest step f can take in one relaxation, and the bucket
+/// being popped is a binary heap, so the order is exact (equal to a heap's) while pushes into
+/// later buckets are appends. f never decreases by more than rounding for a consistent
+/// heuristic with weight <= 1; smaller keys are clamped to the current bucket (as the radix
+/// heap does), which only a weighted search (w > 1, not exact anyway) can cause.
+class BucketQueue {
+ public:
+  BucketQueue(double width, double max_step) : inv_width_(1.0 / width) {
+    const auto n = static_cast<std::size_t>(std::ceil(max_step * inv_width_)) + 2;
+    buckets_.resize(std::bit_ceil(n));
+    mask_ = buckets_.size() - 1;
+  }
+  bool empty() const { return size_ == 0; }
+  void push(double f, std::uint32_t v) {
+    std::int64_t b = static_cast<std::int64_t>(f * inv_width_);
+    if (size_ == 0 && current_.empty()) cur_ = b;  // first push, or restart after draining
+    if (b <= cur_) {
+      current_.emplace_back(f, v);
+      std::push_heap(current_.begin(), current_.end(), std::greater<>{});
+    } else {
+      buckets_[static_cast<std::size_t>(b) & mask_].emplace_back(f, v);
+    }
+    ++size_;
+  }
+  std::pair<double, std::uint32_t> pop() {
+    while (current_.empty()) {
+      ++cur_;
+      auto& next = buckets_[static_cast<std::size_t>(cur_) & mask_];
+      if (next.empty()) continue;
+      current_.swap(next);
+      std::make_heap(current_.begin(), current_.end(), std::greater<>{});
+    }
+    std::pop_heap(current_.begin(), current_.end(), std::greater<>{});
+    auto e = current_.back();
+    current_.pop_back();
+    --size_;
+    return e;
+  }
+
+ private:
+  double inv_width_;
+  std::vector<std::vector<std::pair<double, std::uint32_t>>> buckets_;
+  std::size_t mask_ = 0;
+  std::vector<std::pair<double, std::uint32_t>> current_;
+  std::int64_t cur_ = 0;
+  std::size_t size_ = 0;
+};
+
 }  // namespace
 
 ShortestPathSearch::ShortestPathSearch(const Lattice& lattice)
@@ -52,13 +102,24 @@ ShortestPathSearch::ShortestPathSearch(const Lattice& lattice)
 
 GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind queue,
                                  std::size_t max_expansions, double w) {
-  if (queue == QueueKind::Radix) return search<RadixQueue>(s, g, max_expansions, w);
-  return search<BinaryQueue>(s, g, max_expansions, w);
+  if (queue == QueueKind::Bucket) {
+    // Largest rise of f in one move: the move's length plus w times the heuristic's change
+    // (at most the move's length, in cells times r), i.e. (1 + w) * sqrt(3) * r.
+    const double r = lat_.resolution();
+    BucketQueue q(r / 16, (1 + std::max(w, 1.0)) * std::sqrt(3.0) * r);
+    return search(s, g, max_expansions, w, q);
+  }
+  if (queue == QueueKind::Radix) {
+    RadixQueue q;
+    return search(s, g, max_expansions, w, q);
+  }
+  BinaryQueue q;
+  return search(s, g, max_expansions, w, q);
 }
 
 template <class Queue>
 GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
-                                    std::size_t max_expansions, double w) {
+                                    std::size_t max_expansions, double w, Queue& q) {
   GridPath out;
   if (s >= lat_.size() || goal >= lat_.size() || !lat_.free(s) || !lat_.free(goal)) return out;
   if (gen_ >= std::numeric_limits<std::uint32_t>::max() - 3) {
@@ -84,7 +145,6 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
   std::array<std::int64_t, 9> row_offsets{};
   for (int dz = -1, i = 0; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy) row_offsets[i++] = (std::int64_t(dz) * ny + dy) * nx;
-  Queue q;
   st_[s] = NodeState{0.0, open, s};
   q.push(hw * octile_cells(gc.x() - lat_.coords(s).x(), gc.y() - lat_.coords(s).y(),
                            gc.z() - lat_.coords(s).z()),

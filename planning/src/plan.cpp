@@ -231,7 +231,7 @@ PlanResult plan(const shadow::Environment& env, const Lattice& lat, const PlanRe
 
   if (name == "astar" || name == "astar_heap" || name == "dijkstra" || name == "smoothed_astar") {
     ShortestPathSearch sp(lat);
-    const auto gp = sp.run(*s, *g, name == "astar_heap" ? QueueKind::BinaryHeap : QueueKind::Radix,
+    const auto gp = sp.run(*s, *g, name == "astar_heap" ? QueueKind::BinaryHeap : QueueKind::Bucket,
                            req.limits.max_expansions, name == "dijkstra" ? 0.0 : 1.0);
     res.nodes_expanded = gp.expanded;
     if (!gp.found) {

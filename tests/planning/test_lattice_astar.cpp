@@ -188,7 +188,7 @@ TEST(AStar, MatchesDijkstraOnRandomLattices) {
     const auto s = pick(rng), g = pick(rng);
     const double want = dijkstra(env, nx, ny, nz, int(s), int(g), r);
     ShortestPathSearch sp(lat);
-    for (auto kind : {QueueKind::Radix, QueueKind::BinaryHeap}) {
+    for (auto kind : {QueueKind::Bucket, QueueKind::Radix, QueueKind::BinaryHeap}) {
       const auto p = sp.run(s, g, kind);
       ASSERT_EQ(p.found, std::isfinite(want)) << trial;
       if (!p.found) continue;

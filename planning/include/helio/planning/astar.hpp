@@ -11,7 +11,8 @@ namespace helio::planning {
 
 /// Priority queue used by A*.
 enum class QueueKind {
-  Radix,       ///< Monotone radix heap on the bits of f (the fast one).
+  Bucket,      ///< Buckets of f (width 1/16 cell), the current one a small heap: exact order.
+  Radix,       ///< Monotone radix heap on the bits of f.
   BinaryHeap,  ///< std::priority_queue (the baseline).
 };
 
@@ -31,12 +32,13 @@ class ShortestPathSearch {
   explicit ShortestPathSearch(const Lattice& lattice);
 
   /// A* from s to g (both must be free, else not found). heuristic_weight = 0 gives Dijkstra.
-  GridPath run(std::uint32_t s, std::uint32_t g, QueueKind queue = QueueKind::Radix,
+  GridPath run(std::uint32_t s, std::uint32_t g, QueueKind queue = QueueKind::Bucket,
                std::size_t max_expansions = SIZE_MAX, double heuristic_weight = 1.0);
 
  private:
   template <class Queue>
-  GridPath search(std::uint32_t s, std::uint32_t g, std::size_t max_expansions, double w);
+  GridPath search(std::uint32_t s, std::uint32_t g, std::size_t max_expansions, double w,
+                  Queue& queue);
 
   struct NodeState {
     double g;
