@@ -199,14 +199,46 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
   // Edges can gain energy only if harvest can exceed consumption on some move.
   bool gains_possible = p.solar_source != SolarSource::Constant;
-  if (!gains_possible)
-    for (int m = 0; m < 26; ++m) {
-      const double dh = std::sqrt(double(lattice_moves()[m].dx * lattice_moves()[m].dx +
-                                         lattice_moves()[m].dy * lattice_moves()[m].dy)) *
-                        lat.resolution();
-      const auto sc = segment_cost(p, dh, lattice_moves()[m].dz * lat.resolution());
-      if (sc.consumed_j - em.tau(m) * p.constant_solar_power_w() < 0) gains_possible = true;
-    }
+  // A* lower bound on the energy still to spend (Hart, Nilsson & Raphael 1968), when no move can
+  // gain: h(v) = max(0, k_h * H(v) + k_z * (z_g - z_v)) with H the 2D octile distance to the
+  // goal. It is consistent when every move m costs at least k_h * dh_m + k_z * dz_m in full sun
+  // (H changes by at most dh_m per move): k_h is the least cost per metre of a level move and
+  // k_z a slope that fits every climbing and descending move under that bound. Descents are
+  // cheaper than cruise, so one cost per metre for all moves would be a weak bound (it was:
+  // the whole Berlin lattice was expanded). Max (battery - h) first; the first pop of the goal
+  // is optimal.
+  std::array<double, 26> least{}, move_dh{}, move_dz{};
+  for (int m = 0; m < 26; ++m) {
+    const auto& mv = lattice_moves()[m];
+    move_dh[m] = std::sqrt(double(mv.dx * mv.dx + mv.dy * mv.dy)) * lat.resolution();
+    move_dz[m] = mv.dz * lat.resolution();
+    least[m] = segment_cost(p, move_dh[m], move_dz[m]).consumed_j -
+               em.tau(m) * p.constant_solar_power_w();
+    if (least[m] < 0) gains_possible = true;
+  }
+  double k_h = kInf, k_z = 0;
+  for (int m = 0; m < 26; ++m)
+    if (move_dz[m] == 0) k_h = std::min(k_h, least[m] / move_dh[m]);
+  double z_lo = -kInf, z_hi = kInf;
+  for (int m = 0; m < 26; ++m) {
+    if (move_dz[m] == 0) continue;
+    const double slope = (least[m] - k_h * move_dh[m]) / move_dz[m];
+    if (move_dz[m] > 0) z_hi = std::min(z_hi, slope);
+    else z_lo = std::max(z_lo, slope);
+  }
+  if (gains_possible || !(k_h > 0) || z_lo > z_hi) {
+    k_h = 0;  // no usable bound: Dijkstra (label-correcting with gains)
+  } else {
+    k_z = std::clamp(0.0, z_lo, z_hi);
+  }
+  const Eigen::Vector3i goal_cell = lat.coords(g);
+  auto h = [&](std::uint32_t v) {
+    if (k_h == 0) return 0.0;
+    const Eigen::Vector3i d = goal_cell - lat.coords(v);
+    const int ax = std::abs(d.x()), ay = std::abs(d.y());
+    const double octile_2d = std::max(ax, ay) + (std::sqrt(2.0) - 1) * std::min(ax, ay);
+    return std::max(0.0, lat.resolution() * (k_h * octile_2d + k_z * d.z()));
+  };
   std::vector<double> best(lat.size(), -kInf);
   std::vector<std::uint32_t> best_label(lat.size(), kNone);
   std::vector<Label> labels;
@@ -218,13 +250,14 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
   // With gains it is a label-correcting search: a node is re-expanded whenever its battery
   // strictly improves; battery values are bounded by the capacity.
   std::priority_queue<std::pair<double, std::uint32_t>> q;
-  q.emplace(best[s], 0);
+  q.emplace(best[s] - h(s), 0);
   Clock clock(c.max_planning_time_s);
   LabelPath out;
   while (!q.empty()) {
-    const auto [b, id] = q.top();
+    const std::uint32_t id = q.top().second;
     q.pop();
     const Label L = labels[id];
+    const double b = L.battery;
     if (best_label[L.node] != id) continue;  // superseded
     ++out.expanded;
     if (L.node == g && !gains_possible) break;
@@ -243,7 +276,7 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
       best[v] = nb;
       best_label[v] = static_cast<std::uint32_t>(labels.size());
       labels.push_back(Label{v, id, nb, L.time + em.tau(m), 0});
-      q.emplace(nb, best_label[v]);
+      q.emplace(nb - h(v), best_label[v]);
     }
   }
   if (best_label[g] == kNone) {
