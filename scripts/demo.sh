@@ -25,5 +25,8 @@ echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volum
 echo "== plan the Berlin mission with every planner (table, compare.json, plots)"
 "$helio" plan "$root/assets/scenarios/berlin_mission.json" --compare --out "$out/plan"
 
+echo "== fly the Berlin scenario in closed loop (hybrid, reactive, global) through unknown moving obstacles"
+"$helio" simulate "$root/assets/scenarios/berlin_dynamic.json" --compare --out "$out/simulate"
+
 echo "== outputs in $out"
 ls -l "$out"

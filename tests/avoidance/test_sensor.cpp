@@ -1,0 +1,170 @@
+// The simulated sensor against analytic sphere and box intersections, and the CGAL mesh
+// caster against the slab test on the same box.
+#include "helio/avoidance/sensor.hpp"
+
+#include "helio/mapping/errors.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace helio::avoidance {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+SensorParams fan(int rays, double fov_deg) {
+  SensorParams p;
+  p.h_rays = rays;
+  p.v_rays = 1;
+  p.h_fov_rad = fov_deg * kDeg;
+  p.range_noise_m = 0;
+  p.dropout = 0;
+  p.range_m = 100;
+  return p;
+}
+
+TEST(Sensor, SphereHitsMatchTheAnalyticIntersection) {
+  // 41 rays over 60 deg in the plane; sphere radius 5 at (30, 0, 0). A ray at azimuth a hits
+  // iff the distance of the centre from it, 30 |sin a|, is <= 5 (|a| <= asin(1/6) = 9.594 deg),
+  // at range 30 cos a - sqrt(25 - 900 sin^2 a).
+  RangeSensor s(fan(41, 60), nullptr, 1);
+  DynamicObstacle o;
+  o.radius_m = 5;
+  o.start = {30, 0, 0};
+  const auto f = s.scan(Eigen::Vector3d::Zero(), 0, {o}, 0);
+  std::size_t expected = 0;
+  for (int i = 0; i < 41; ++i) {
+    const double a = (-30 + (i + 0.5) * 60.0 / 41) * kDeg;
+    if (30 * std::abs(std::sin(a)) <= 5) ++expected;
+  }
+  EXPECT_EQ(expected, 13u);  // |a| <= 9.594 deg with a step of 1.4634 deg
+  ASSERT_EQ(f.cloud.size(), expected);
+  EXPECT_EQ(f.obstacle_hits, expected);
+  for (const auto& q : f.cloud) {
+    const Eigen::Vector3d p(q.x, q.y, q.z);
+    EXPECT_NEAR((p - o.start).norm(), 5, 1e-4);
+    const double a = std::atan2(p.y(), p.x());
+    EXPECT_NEAR(p.norm(), 30 * std::cos(a) - std::sqrt(25 - 900 * std::sin(a) * std::sin(a)), 1e-4);
+  }
+}
+
+TEST(Sensor, BoxHitsMatchTheFaceDistance) {
+  // Box x in [20, 30], y in [-5, 5]: a ray at azimuth a hits the face x = 20 iff
+  // 20 |tan a| <= 5, at range 20 / cos a.
+  RangeSensor s(fan(61, 90), nullptr, 1);
+  DynamicObstacle o;
+  o.shape = ObstacleShape::Box;
+  o.half_extents = {5, 5, 5};
+  o.start = {25, 0, 0};
+  const auto f = s.scan(Eigen::Vector3d::Zero(), 0, {o}, 0);
+  std::size_t expected = 0;
+  for (int i = 0; i < 61; ++i) {
+    const double a = (-45 + (i + 0.5) * 90.0 / 61) * kDeg;
+    if (20 * std::abs(std::tan(a)) <= 5) ++expected;
+  }
+  ASSERT_EQ(f.cloud.size(), expected);
+  for (const auto& q : f.cloud) {
+    EXPECT_NEAR(q.x, 20, 1e-4);
+    const double a = std::atan2(q.y, q.x);
+    EXPECT_NEAR(std::hypot(q.x, q.y), 20 / std::cos(a), 1e-4);
+  }
+}
+
+TEST(Sensor, MovingObstacleIsSeenWhereItIsAtTheFrameTime) {
+  // Sphere starting at (30, -40, 0) moving north at 4 m/s is at (30, 0, 0) at t = 10 s.
+  RangeSensor s(fan(41, 60), nullptr, 1);
+  DynamicObstacle o;
+  o.radius_m = 5;
+  o.start = {30, -40, 0};
+  o.motion = ObstacleMotion::ConstantVelocity;
+  o.velocity = {0, 4, 0};
+  EXPECT_EQ(s.scan(Eigen::Vector3d::Zero(), 0, {o}, 0).cloud.size(), 0u);
+  const auto f = s.scan(Eigen::Vector3d::Zero(), 0, {o}, 10);
+  EXPECT_EQ(f.cloud.size(), 13u);
+  for (const auto& q : f.cloud)
+    EXPECT_NEAR((Eigen::Vector3d(q.x, q.y, q.z) - Eigen::Vector3d(30, 0, 0)).norm(), 5, 1e-4);
+}
+
+TEST(Sensor, RangeLimitNoiseAndDropouts) {
+  DynamicObstacle o;
+  o.radius_m = 5;
+  o.start = {30, 0, 0};
+  auto p = fan(41, 60);
+  p.range_m = 24.9;  // the nearest surface point is at 25 m
+  EXPECT_EQ(RangeSensor(p, nullptr, 1).scan(Eigen::Vector3d::Zero(), 0, {o}, 0).cloud.size(), 0u);
+  // 2000 rays at a wall, dropout 0.3: the returns are Binomial(2000, 0.7), mean 1400,
+  // sd 20.5; +-6 sd bounds.
+  SensorParams q = fan(2000, 20);
+  q.dropout = 0.3;
+  q.range_noise_m = 0.1;
+  auto world = std::make_shared<BoxCaster>(
+      std::vector<Eigen::AlignedBox3d>{
+          Eigen::AlignedBox3d(Eigen::Vector3d(50, -100, -10), Eigen::Vector3d(60, 100, 10))},
+      -1000);
+  RangeSensor s(q, world, 7);
+  const auto f = s.scan(Eigen::Vector3d::Zero(), 0, {}, 0);
+  EXPECT_GT(f.cloud.size(), 1400u - 123u);
+  EXPECT_LT(f.cloud.size(), 1400u + 123u);
+  double mean = 0, var = 0;
+  for (const auto& pt : f.cloud) mean += pt.x - 50.0;
+  mean /= double(f.cloud.size());
+  for (const auto& pt : f.cloud) var += (pt.x - 50.0 - mean) * (pt.x - 50.0 - mean);
+  var /= double(f.cloud.size());
+  // x = r cos a with |a| <= 10 deg: the x noise sd is between 0.1 cos 10 deg and 0.1.
+  EXPECT_NEAR(mean, 0, 0.02);
+  EXPECT_GT(std::sqrt(var), 0.08);
+  EXPECT_LT(std::sqrt(var), 0.12);
+  // The same seed gives the same frame.
+  RangeSensor s2(q, world, 7);
+  EXPECT_EQ(s2.scan(Eigen::Vector3d::Zero(), 0, {}, 0).cloud.size(), f.cloud.size());
+}
+
+TEST(Sensor, MeshCasterAgreesWithTheSlabTest) {
+  // A closed box as a triangle mesh (12 triangles) cast with CGAL, against the slab test.
+  const Eigen::AlignedBox3d box(Eigen::Vector3d(20, -10, -5), Eigen::Vector3d(40, 15, 30));
+  mapping::CityMesh m;
+  for (int i = 0; i < 8; ++i)
+    m.vertices.push_back(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(i)));
+  // Corner bits: 1 = x max, 2 = y max, 4 = z max.
+  const int faces[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                           {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+  for (const auto& f : faces) {
+    m.triangles.push_back({std::uint32_t(f[0]), std::uint32_t(f[1]), std::uint32_t(f[2])});
+    m.triangles.push_back({std::uint32_t(f[0]), std::uint32_t(f[2]), std::uint32_t(f[3])});
+    m.triangle_building.push_back(0);
+    m.triangle_building.push_back(0);
+  }
+  const MeshCaster mesh(m, -100);
+  const BoxCaster slab({box}, -100);
+  RangeSensor dirs(SensorParams{}, nullptr, 1);
+  int hits = 0;
+  for (const auto& d : dirs.directions(0.3)) {
+    const auto a = mesh.cast(Eigen::Vector3d(0, 0, 2), d, 60);
+    const auto b = slab.cast(Eigen::Vector3d(0, 0, 2), d, 60);
+    ASSERT_EQ(a.has_value(), b.has_value());
+    if (a) {
+      EXPECT_NEAR(*a, *b, 1e-9);
+      ++hits;
+    }
+  }
+  EXPECT_GT(hits, 100);
+}
+
+TEST(Sensor, InvalidParametersAreRejected) {
+  SensorParams p;
+  p.range_m = 0;
+  try {
+    RangeSensor s(p, nullptr, 1);
+    FAIL() << "range 0 accepted";
+  } catch (const RangeError& e) {
+    EXPECT_NE(std::string(e.what()).find("range_m"), std::string::npos) << e.what();
+  }
+  p = SensorParams{};
+  p.dropout = 1.0;
+  EXPECT_THROW(RangeSensor(p, nullptr, 1), RangeError);
+}
+
+}  // namespace
+}  // namespace helio::avoidance

@@ -1,0 +1,159 @@
+// The closed loop from point clouds: a moving obstacle crossing the path is detected,
+// tracked, avoided, and the vehicle returns to tracking; the report's scene; bad scenarios.
+#include "helio/avoidance/simulator.hpp"
+
+#include "helio/mapping/errors.hpp"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <sys/wait.h>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+namespace helio::avoidance {
+namespace {
+
+const std::string kData = HELIO_TEST_DATA_DIR "/avoidance/";
+
+struct Loaded {
+  DynamicScenario sc;
+  planning::ScenarioWorld world;
+};
+
+Loaded load(const std::string& file) {
+  Loaded r{load_dynamic_scenario(file), {}};
+  r.world = planning::load_world(r.sc.mission);
+  return r;
+}
+
+TEST(Simulation, CrossingObstacleIsDetectedTrackedAvoidedAndLeft) {
+  // Open field; a sphere (radius 4 m, 4 m/s south) crosses the straight 360 m route at
+  // x = 200 m when the vehicle arrives there (t = 15 s). Without avoidance the vehicle flies
+  // through it (global); with the hybrid law it passes with at least the safety distance,
+  // the track's velocity error is small, and it is back on the path, tracking, at the goal.
+  const Loaded run = load(kData + "crossing.json");
+  const SimResult g = simulate(run.sc, run.world, SimMode::Global);
+  EXPECT_GE(g.collisions, 1);
+  EXPECT_LT(g.min_obstacle_distance_m, 0);
+
+  const SimResult h = simulate(run.sc, run.world, SimMode::Hybrid);
+  EXPECT_TRUE(h.reached_goal) << h.reason;
+  EXPECT_EQ(h.collisions, 0);
+  EXPECT_GE(h.min_obstacle_distance_m, run.sc.controller.safety_distance_m);
+  EXPECT_GE(h.avoidance_switches, 1);                 // switching law 1 fired
+  ASSERT_FALSE(h.steps.empty());
+  EXPECT_EQ(h.steps.back().mode, 0);                  // switching law 2: tracking again
+  int sensed = 0, avoiding = 0;
+  for (const auto& st : h.steps) {
+    sensed += st.sensor;
+    avoiding += st.mode;
+  }
+  EXPECT_GT(sensed, 0);
+  EXPECT_GT(avoiding, 0);
+  // The last 5 s are back on the plan (within 2 m of its polyline; the lattice puts the
+  // straight route at y = 102.5 m).
+  ASSERT_GE(h.plan.size(), 2u);
+  for (const auto& st : h.steps)
+    if (st.t > h.time_s - 5) {
+      EXPECT_LT(closest_on_path(h.plan, {st.x, st.y}).distance_m, 2.0) << "t = " << st.t;
+    }
+  // The obstacle's velocity (0, -4) m/s estimated from the clouds: rms error below 1 m/s.
+  EXPECT_GT(h.velocity_error_rms_mps, 0);
+  EXPECT_LT(h.velocity_error_rms_mps, 1.0);
+}
+
+TEST(Simulation, ReportSceneHybridSafeGlobalCollidesReactiveCostsMore) {
+  // The report's claims (report.tex, Computer Simulations of the hybrid section): the hybrid
+  // method reaches the goal without collision keeping the safety distance; the A* path
+  // tracked blindly (global) hits the unknown obstacle; the purely reactive method uses
+  // more energy than the hybrid one.
+  const Loaded run = load(HELIO_ASSETS_DIR "/scenarios/report_dynamic_urban.json");
+  const SimResult h = simulate(run.sc, run.world, SimMode::Hybrid);
+  const SimResult g = simulate(run.sc, run.world, SimMode::Global);
+  const SimResult r = simulate(run.sc, run.world, SimMode::Reactive);
+  EXPECT_TRUE(h.reached_goal) << h.reason;
+  EXPECT_EQ(h.collisions, 0);
+  EXPECT_GE(h.min_obstacle_distance_m, run.sc.controller.safety_distance_m);
+  EXPECT_GE(h.min_clearance_m, 0);
+  EXPECT_GE(g.collisions, 1);
+  EXPECT_LT(g.min_obstacle_distance_m, 0);
+  EXPECT_LT(h.energy_used_j, r.energy_used_j);
+  EXPECT_LT(h.energy_used_j - h.solar_gained_j, r.energy_used_j - r.solar_gained_j);
+  // Energy bookkeeping: battery = capacity + gain - use while never clamped (capacity 750 J,
+  // and the vehicle always uses more than it gains here: P_out 30 W > 22.8 W of sun).
+  EXPECT_NEAR(h.battery_final_j, 750 + h.solar_gained_j - h.energy_used_j, 1e-6);
+  EXPECT_NEAR(h.energy_used_j, 30 * h.time_s, 30 * 0.05 + 1e-9);
+}
+
+TEST(Simulation, UnreachableGoalIsAnOutcomeNotACrash) {
+  const Loaded run = load(kData + "unreachable_goal.json");
+  const SimResult h = simulate(run.sc, run.world, SimMode::Hybrid);
+  EXPECT_EQ(h.outcome, SimOutcome::NoPlan);
+  EXPECT_FALSE(h.reached_goal);
+  EXPECT_NE(h.reason.find("no_path"), std::string::npos) << h.reason;
+  // Without a map the reactive mode just cannot get in: a time-out, not a crash.
+  auto sc = run.sc;
+  sc.sim.max_time_s = 60;
+  const SimResult r = simulate(sc, run.world, SimMode::Reactive);
+  EXPECT_EQ(r.outcome, SimOutcome::Timeout);
+  EXPECT_FALSE(r.reached_goal);
+}
+
+TEST(Simulation, BadScenariosGiveClearMessages) {
+  {
+    const Loaded run = load(kData + "obstacle_on_vehicle.json");
+    try {
+      simulate(run.sc, run.world, SimMode::Hybrid);
+      FAIL() << "obstacle on the vehicle accepted";
+    } catch (const RangeError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("obstacle_on_vehicle.json"), std::string::npos) << m;
+      EXPECT_NE(m.find("obstacles[0]"), std::string::npos) << m;
+      EXPECT_NE(m.find("starts on the vehicle"), std::string::npos) << m;
+    }
+  }
+  try {
+    load_dynamic_scenario(kData + "sensor_range_zero.json");
+    FAIL() << "sensor range 0 accepted";
+  } catch (const RangeError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("sensor_range_zero.json"), std::string::npos) << m;
+    EXPECT_NE(m.find("range_m"), std::string::npos) << m;
+  }
+  // Unknown keys are typos: rejected with the key's name.
+  EXPECT_THROW(parse_dynamic_scenario(
+                   R"({"bounds": {"min": [0,0,0], "max": [100,100,100]}, "sun": {"point": [0,0,1000]},
+                      "prisms": [], "mission": {"start": [10,10,50], "goal": [90,90,50]},
+                      "avoidance": {"sensr": {}}})",
+                   "inline", "."),
+               InputError);
+}
+
+/// Runs the helio binary; returns its exit code and its stderr.
+std::pair<int, std::string> run_cli(const std::string& args) {
+  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1 >/dev/null";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 256> buf{};
+  while (pipe && fgets(buf.data(), int(buf.size()), pipe.get())) out += buf.data();
+  const int status = pclose(pipe.release());
+  return {WEXITSTATUS(status), out};
+}
+
+TEST(Simulation, CliReportsBadScenariosWithExitCode2) {
+  const std::string out = testing::TempDir() + "/helio_sim_cli";
+  const auto [code, err] = run_cli("simulate " + kData + "obstacle_on_vehicle.json --out " + out);
+  EXPECT_EQ(code, 2) << err;
+  EXPECT_NE(err.find("starts on the vehicle"), std::string::npos) << err;
+  const auto [code2, err2] = run_cli("simulate " + kData + "sensor_range_zero.json --out " + out);
+  EXPECT_EQ(code2, 2) << err2;
+  EXPECT_NE(err2.find("range_m"), std::string::npos) << err2;
+  // An unreachable goal is an outcome: exit code 1, no crash.
+  const auto [code3, err3] = run_cli("simulate " + kData + "unreachable_goal.json --out " + out);
+  EXPECT_EQ(code3, 1) << err3;
+}
+
+}  // namespace
+}  // namespace helio::avoidance
