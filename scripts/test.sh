@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs every test; then the unit tests again under
-# AddressSanitizer + UndefinedBehaviorSanitizer. Prints the failing tests' output.
+# AddressSanitizer + UndefinedBehaviorSanitizer, then fuzzes the server's request parser for a
+# bounded time (scripts/fuzz.sh). Prints the failing tests' output.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install-deps.sh"
@@ -26,5 +27,9 @@ if [ "${HELIO_SKIP_SANITIZERS:-0}" != 1 ]; then
     -DHELIO_SANITIZE=ON -DHELIO_BUILD_BENCH=OFF -DCMAKE_CXX_FLAGS=-O1 -DCMAKE_C_FLAGS=-O1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
     run_suite "$root/build-asan" sanitizer || status=1
+fi
+if [ "${HELIO_SKIP_FUZZ:-0}" != 1 ]; then
+  echo "== libFuzzer on the server's request parser (bounded time, corpus in tests/fuzz/corpus)"
+  FUZZ_SECONDS=${FUZZ_SECONDS:-45} JOBS=${JOBS:-2} "$root/scripts/fuzz.sh" || status=1
 fi
 exit $status

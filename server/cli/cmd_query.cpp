@@ -2,7 +2,7 @@
 #include "command_registry.hpp"
 
 #include "helio/mapping/errors.hpp"
-#include "helio/server/bundle_environment.hpp"
+#include "helio/server/city.hpp"
 #include "helio/server/client.hpp"
 #include "helio/server/protocol.hpp"
 #include "helio/shadow/time.hpp"
@@ -70,9 +70,38 @@ json build_params(const std::string& method, const std::vector<std::string>& a,
     for (std::size_t i = 3; i < a.size(); ++i) pose[names[i - 3]] = number_arg(a[i]);
     p["pose"] = pose;
     need_time();
+  } else if (method == "raycast") {
+    if (a.size() != 6 && a.size() != 7)
+      throw helio::RangeError("query raycast: give X Y Z DX DY DZ [MAX_DISTANCE] (metres)");
+    p["origin"] = {number_arg(a[0]), number_arg(a[1]), number_arg(a[2])};
+    p["direction"] = {number_arg(a[3]), number_arg(a[4]), number_arg(a[5])};
+    if (a.size() == 7) p["max_distance_m"] = number_arg(a[6]);
+  } else if (method == "shadow_volume") {
+    if (a.size() != 1) throw helio::RangeError("query shadow_volume: give BUILDING (index or id)");
+    const std::string& b = a[0];
+    if (!b.empty() && b.find_first_not_of("0123456789") == std::string::npos)
+      p["building"] = std::stoll(b);
+    else
+      p["building_id"] = b;
+    need_time();
+  } else if (method == "plan") {
+    if (a.size() != 1)
+      throw helio::RangeError("query plan: give REQUEST.json (a scenario's vehicle, planning, "
+                              "mission and privacy; the world is the server's)");
+    std::ifstream in(a[0], std::ios::binary);
+    if (!in) throw helio::InputError(a[0] + ": cannot open file");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    try {
+      p = json::parse(ss.str());
+    } catch (const json::parse_error& e) {
+      throw helio::InputError(a[0] + ": malformed JSON: " + e.what());
+    }
+    if (!p.is_object()) throw helio::InputError(a[0] + ": expected a JSON object");
   } else {
     throw helio::RangeError("query: unknown method '" + method +
-                            "' (hello, info, sun, occupied, clearance, sunlit, solar_power)");
+                            "' (hello, info, sun, occupied, clearance, sunlit, solar_power, "
+                            "raycast, shadow_volume, plan)");
   }
   return p;
 }
@@ -114,16 +143,18 @@ int run_query(const QueryOptions& o) {
     RemoteEnvironment remote(o.connect, token);
     result = method == "hello" ? remote.server_hello() : remote.call(method, params);
   } else {
-    BundleEnvironment::Options eo;
-    eo.atlas = o.atlas;
-    BundleEnvironment env(bundle, eo);
-    const Dispatcher dispatcher(env, env.info(), Limits{});
+    CityOptions co;
+    co.atlas = o.atlas;
+    const ServedCity city = open_city(bundle, co);
+    const Dispatcher dispatcher(*city.env, city.info, Limits{}, {}, city.services());
     Dispatcher::Session session;
     const json request = {{"id", 1}, {"method", method}, {"params", params}};
     const json reply = json::parse(dispatcher.handle(request.dump(), session).reply);
-    if (reply.contains("error"))
+    if (reply.contains("error")) {
+      const std::string message = reply["error"]["message"].get<std::string>();
       throw RemoteError(reply["error"]["code"].get<int>(),
-                        method + ": " + reply["error"]["message"].get<std::string>());
+                        message.rfind(method + ":", 0) == 0 ? message : method + ": " + message);
+    }
     result = reply["result"];
   }
   if (o.json) std::cout << result.dump() << "\n";
@@ -139,7 +170,8 @@ const helio::cli::RegisterCommand kRegisterQuery{[](CLI::App& app) -> std::funct
   sub->add_option("args", o->args,
                   "[BUNDLE] METHOD ARGS...: METHOD is hello, info, sun, occupied X Y Z..., "
                   "clearance X Y Z..., sunlit X Y Z..., solar_power X Y Z [HEADING BANK PITCH "
-                  "degrees]; local ENU metres")
+                  "degrees], raycast X Y Z DX DY DZ [MAX], shadow_volume BUILDING, plan "
+                  "REQUEST.json; local ENU metres")
       ->required();
   sub->add_option("--atlas", o->atlas, "Shadow atlas of the bundle (in-process mode)");
   sub->add_option("--connect", o->connect, "Server address HOST:PORT or unix:PATH");

@@ -2,7 +2,7 @@
 #include "command_registry.hpp"
 
 #include "helio/mapping/errors.hpp"
-#include "helio/server/bundle_environment.hpp"
+#include "helio/server/city.hpp"
 #include "helio/server/server.hpp"
 
 #include <fstream>
@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 
 namespace {
 
@@ -22,6 +23,8 @@ struct ServeOptions {
   unsigned threads = 0;
   helio::server::Limits limits;
   double clearance_max_m = 20.0;
+  bool exact = false;
+  bool no_warm = false;
 };
 
 /// "HOST:PORT" or "[V6]:PORT".
@@ -62,12 +65,13 @@ int run_serve(const ServeOptions& o) {
   so.limits = o.limits;
   so.threads = o.threads;
   if (!o.token_file.empty()) so.token = read_token(o.token_file);
-  BundleEnvironment::Options eo;
-  eo.atlas = o.atlas;
-  eo.clearance_max_m = o.clearance_max_m;
+  CityOptions co;
+  co.atlas = o.atlas;
+  co.clearance_max_m = o.clearance_max_m;
+  if (o.exact) co.shadow_mode = helio::shadow::ShadowMode::exact;
   std::cerr << "helio serve: loading " << o.bundle << "\n";
-  BundleEnvironment env(o.bundle, eo);
-  Server server(env, so, env.info());
+  const ServedCity city = open_city(o.bundle, co);
+  Server server(*city.env, so, city.info, city.services());
   std::vector<std::string> listen = o.listen;
   if (listen.empty() && o.socket.empty()) listen.push_back("127.0.0.1:7531");
   for (const auto& l : listen) {
@@ -81,7 +85,22 @@ int run_serve(const ServeOptions& o) {
   }
   server.stop_on_signals();
   server.start();
+  // The clearance map (a distance transform of the whole bundle, ~30 s for the Berlin tile
+  // at 1 m) is built on first use; build it now, off the I/O threads, so that the first
+  // clearance request does not wait that long. Queries meanwhile are answered; clearance
+  // ones wait for it (std::call_once in LocalEnvironment).
+  std::thread warm;
+  if (!o.no_warm)
+    warm = std::thread([&city] {
+      try {
+        (void)city.env->clearance(city.env->bounds().center());
+        std::cerr << "helio serve: clearance map ready\n";
+      } catch (const std::exception& e) {
+        std::cerr << "helio serve: clearance map failed: " << e.what() << "\n";
+      }
+    });
   server.wait();
+  if (warm.joinable()) warm.join();
   std::cerr << "helio serve: stopped\n";
   return 0;
 }
@@ -111,6 +130,12 @@ const helio::cli::RegisterCommand kRegisterServe{[](CLI::App& app) -> std::funct
                   "Close connections idle this long, seconds (default 60)");
   sub->add_option("--clearance-max", o->clearance_max_m,
                   "Cap of clearance answers, metres (default 20)");
+  sub->add_option("--max-plan-time", o->limits.max_plan_time_s,
+                  "Cap of a plan request's search time, seconds (default 10)");
+  sub->add_flag("--exact", o->exact,
+                "Answer sunlit with exact ray tests even where the atlas knows the answer");
+  sub->add_flag("--no-warm", o->no_warm,
+                "Do not build the clearance map at start (the first clearance request builds it)");
   return [o]() { return run_serve(*o); };
 }};
 

@@ -1,14 +1,23 @@
 // Request parsing, validation and dispatch of the wire protocol (docs/protocol.md).
 #include "helio/server/protocol.hpp"
 
+#include "helio/server/fast_path.hpp"
+
 #include "helio/mapping/errors.hpp"
+#include "helio/planning/plan.hpp"
+#include "helio/planning/plan_output.hpp"
+#include "helio/planning/scenario.hpp"
+#include "helio/server/raycast.hpp"
+#include "helio/shadow/shadow_volume.hpp"
 #include "helio/shadow/time.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <exception>
+#include <algorithm>
 #include <initializer_list>
+#include <limits>
 #include <new>
 #include <string>
 #include <utility>
@@ -161,8 +170,125 @@ json limits_json(const Limits& l) {
           {"idle_timeout_s", l.idle_timeout_s}};
 }
 
-const char* const kMethods[] = {"hello", "info", "sun", "occupied", "clearance", "sunlit",
-                                "solar_power"};
+const char* const kMethods[] = {"hello",  "info",    "sun",           "occupied", "clearance",
+                                "sunlit", "solar_power", "raycast", "shadow_volume", "plan"};
+
+[[noreturn]] void unavailable(std::string message) {
+  throw RequestError{error_code::kUnavailable, std::move(message)};
+}
+
+double optional_positive(const json& params, const char* key, double fallback) {
+  if (!params.contains(key)) return fallback;
+  const double v = finite_number(params[key], std::string("params.") + key);
+  if (!(v > 0)) invalid(std::string("params.") + key + ": must be > 0");
+  return v;
+}
+
+json raycast_result(const Raycaster& rc, const mapping::CityBundle& city, const json& params) {
+  check_keys(params, {"origin", "direction", "max_distance_m"});
+  if (!params.contains("origin")) invalid("params.origin: missing ([x, y, z], metres)");
+  if (!params.contains("direction")) invalid("params.direction: missing ([dx, dy, dz])");
+  const Eigen::Vector3d o = point(params["origin"], "params.origin");
+  const Eigen::Vector3d d = point(params["direction"], "params.direction");
+  if (!(d.norm() > 0)) invalid("params.direction: must be non-zero");
+  const double max_d = optional_positive(params, "max_distance_m", std::numeric_limits<double>::infinity());
+  const auto hit = rc.first_hit(o, d, max_d);
+  if (!hit) return {{"hit", false}};
+  json id = nullptr;
+  if (hit->building < city.buildings.size()) id = city.buildings[hit->building].id;
+  return {{"hit", true},
+          {"distance_m", number(hit->distance_m)},
+          {"point", vec3(hit->point)},
+          {"building", hit->building},
+          {"building_id", id}};
+}
+
+json shadow_volume_result(const shadow::Environment& env, const mapping::CityBundle& city,
+                          const json& params) {
+  check_keys(params, {"building", "building_id", "time", "max_length_m", "ground_z_m"});
+  const bool by_index = params.contains("building"), by_id = params.contains("building_id");
+  if (by_index == by_id) invalid("params: give exactly one of \"building\" (index) and \"building_id\"");
+  std::uint32_t b = 0;
+  if (by_index) {
+    const json& j = params["building"];
+    if (!j.is_number_integer() || j.get<long long>() < 0 ||
+        j.get<long long>() >= static_cast<long long>(city.buildings.size()))
+      invalid("params.building: expected a building index 0.." +
+              std::to_string(city.buildings.size()) + " (exclusive)");
+    b = static_cast<std::uint32_t>(j.get<long long>());
+  } else {
+    if (!params["building_id"].is_string()) invalid("params.building_id: expected a string");
+    const auto& want = params["building_id"].get_ref<const std::string&>();
+    std::size_t i = 0;
+    while (i < city.buildings.size() && city.buildings[i].id != want) ++i;
+    if (i == city.buildings.size()) invalid("params.building_id: no building '" + want + "'");
+    b = static_cast<std::uint32_t>(i);
+  }
+  const shadow::UtcTime t = time_param(params);
+  shadow::ShadowVolumeOptions o;
+  o.max_length_m = optional_positive(params, "max_length_m", o.max_length_m);
+  if (params.contains("ground_z_m")) o.ground_z_m = finite_number(params["ground_z_m"], "params.ground_z_m");
+  const shadow::SunPosition sun = env.sun(t);
+  std::vector<std::string> ids(city.buildings.size());
+  for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = city.buildings[i].id;
+  auto volumes = shadow::compute_shadow_volumes(city.mesh, sun, t, o, {b}, ids);
+  if (volumes.size() != 1) throw RequestError{error_code::kInternalError, "shadow volume: no result"};
+  const shadow::ShadowVolume& v = volumes.front();
+  const std::string who = "building " + std::to_string(b) + (v.building_id.empty() ? "" : " (" + v.building_id + ")");
+  if (v.status == shadow::ShadowVolumeStatus::kSunBelowHorizon)
+    unavailable("shadow_volume: " + who + ": the sun is below the horizon at " + shadow::format_iso8601(t));
+  if (v.status == shadow::ShadowVolumeStatus::kFailed)
+    unavailable("shadow_volume: " + who + ": " + (v.problem.empty() ? std::string("construction failed") : v.problem));
+  json verts = json::array(), tris = json::array();
+  for (const auto& p : v.vertices) verts.push_back(vec3(p));
+  for (const auto& tri : v.triangles) tris.push_back({tri[0], tri[1], tri[2]});
+  return {{"building", v.building},
+          {"building_id", v.building_id},
+          {"time_utc", shadow::format_iso8601(t)},
+          {"status", shadow::to_string(v.status)},
+          {"valid", v.valid()},
+          {"closed", v.closed},
+          {"self_intersecting", v.self_intersecting},
+          {"bounds_volume", v.bounds_volume},
+          {"building_repaired", v.building_repaired},
+          {"volume_m3", number(v.volume_m3)},
+          {"sun_azimuth_deg", number(v.sun_azimuth_rad / kDeg)},
+          {"sun_elevation_deg", number(v.sun_elevation_rad / kDeg)},
+          {"sun_direction_enu", vec3(v.sun_direction_enu)},
+          {"ground_z_m", number(v.ground_z_m)},
+          {"sweep_length_m", number(v.sweep_length_m)},
+          {"vertices", std::move(verts)},
+          {"triangles", std::move(tris)}};
+}
+
+/// `plan`: params are a scenario file (docs/scenarios.md) without its world: the world is the
+/// served environment, so "city", "bounds", "prisms", "sun" and "solar" are refused (clients
+/// must not name files). The scenario reader does the validation.
+json plan_result(const shadow::Environment& env, const CityServices& services, const Limits& limits,
+                 const json& params) {
+  for (const char* k : {"city", "bounds", "prisms", "sun", "solar"})
+    if (params.contains(k)) invalid(std::string("params.") + k + ": the world is the served one; not allowed in plan");
+  json scenario = params;
+  scenario["city"] = "(served)";  // marks a city scene; never opened (no load_world)
+  const planning::MissionScenario sc = planning::parse_mission_scenario(scenario.dump(), "params", "/nonexistent");
+  planning::ScenarioWorld world;
+  world.env = std::shared_ptr<const shadow::Environment>(std::shared_ptr<void>(), &env);  // not owned
+  if (services.bundle) world.origin = services.bundle->metadata.origin;
+  planning::PlanRequest req = planning::make_request(sc, world);
+  // The lattice is allocated before any time limit applies: bound its size first.
+  const Eigen::Vector3d ext = env.bounds().sizes();
+  const double zspan = std::max(0.0, std::min(req.vehicle.z_max_m, env.bounds().max().z()) -
+                                         std::max(req.vehicle.z_min_m, env.bounds().min().z()));
+  const double nodes = std::floor(ext.x() / req.resolution_m + 1) * std::floor(ext.y() / req.resolution_m + 1) *
+                       std::floor(zspan / req.resolution_m + 1);
+  if (!(nodes <= static_cast<double>(limits.max_plan_nodes)))
+    invalid("params.planning.resolution_m: " + std::to_string(req.resolution_m) + " m gives about " +
+            std::to_string(nodes) + " lattice nodes, more than the server's limit " +
+            std::to_string(limits.max_plan_nodes));
+  req.limits.max_planning_time_s = std::min(req.limits.max_planning_time_s, limits.max_plan_time_s);
+  const planning::PlanResult r = planning::plan(env, req);
+  return json::parse(planning::summary_json(r, sc.name, req.departure));
+}
 
 }  // namespace
 
@@ -179,8 +305,13 @@ bool constant_time_equal(std::string_view a, std::string_view b) {
 }
 
 Dispatcher::Dispatcher(const shadow::Environment& env, std::optional<BundleInfo> bundle,
-                       Limits limits, std::string token)
-    : env_(env), bundle_(std::move(bundle)), limits_(limits), token_(std::move(token)) {}
+                       Limits limits, std::string token, CityServices services)
+    : env_(env), bundle_(std::move(bundle)), limits_(limits), token_(std::move(token)),
+      services_(std::move(services)) {
+  if (services_.bundle)
+    raycaster_ = std::make_shared<const Raycaster>(
+        std::shared_ptr<const mapping::CityMesh>(services_.bundle, &services_.bundle->mesh));
+}
 
 std::string Dispatcher::too_large_reply() const {
   return error_reply(nullptr, error_code::kLimitExceeded,
@@ -193,6 +324,20 @@ std::string Dispatcher::too_many_connections_reply() {
 }
 
 Dispatcher::Outcome Dispatcher::handle(std::string_view line, Session& session) const {
+  // The fast path accepts nesting depth 4 at most and never answers with an error.
+  if (line.size() <= limits_.max_request_bytes && limits_.max_json_depth >= 4 &&
+      (token_.empty() || session.authenticated)) {
+    try {
+      if (auto fast = detail::fast_reply(line, env_, limits_.max_batch_points))
+        return {std::move(*fast), false};
+    } catch (...) {
+      // bad_alloc and the like: the general path reports it
+    }
+  }
+  return handle_general(line, session);
+}
+
+Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& session) const {
   json id = nullptr;
   try {
     if (line.size() > limits_.max_request_bytes) return {too_large_reply(), true};
@@ -321,6 +466,14 @@ Dispatcher::Outcome Dispatcher::handle(std::string_view line, Session& session) 
         for (const auto& p : poses) values.push_back(number(env_.solar_power(p, t)));
         result = {{"power_w", values}};
       }
+    } else if (method == "raycast") {
+      if (!raycaster_) unavailable("raycast: the server has no city mesh");
+      result = raycast_result(*raycaster_, *services_.bundle, params);
+    } else if (method == "shadow_volume") {
+      if (!services_.bundle) unavailable("shadow_volume: the server has no city mesh");
+      result = shadow_volume_result(env_, *services_.bundle, params);
+    } else if (method == "plan") {
+      result = plan_result(env_, services_, limits_, params);
     } else {
       return {error_reply(id, error_code::kMethodNotFound, "method not found: " + method), false};
     }

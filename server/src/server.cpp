@@ -7,6 +7,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -54,9 +55,10 @@ struct ServerCore {
   mutable std::mutex mutex;  // guards conns
   std::unordered_map<ConnectionBase*, std::weak_ptr<ConnectionBase>> conns;
 
-  ServerCore(const shadow::Environment& e, ServerOptions o, std::optional<BundleInfo> b)
+  ServerCore(const shadow::Environment& e, ServerOptions o, std::optional<BundleInfo> b,
+             CityServices s)
       : env(e), options(std::move(o)),
-        dispatcher(e, std::move(b), options.limits, options.token),
+        dispatcher(e, std::move(b), options.limits, options.token, std::move(s)),
         work(asio::make_work_guard(io)), drain_timer(io) {}
 
   bool add(ConnectionBase* c, std::weak_ptr<ConnectionBase> w) {
@@ -111,7 +113,11 @@ class Connection final : public ConnectionBase,
       : server_(server), socket_(std::move(socket)), timer_(socket_.get_executor()) {}
 
   void start() {
-    asio::dispatch(socket_.get_executor(), [self = this->shared_from_this()] { self->read(); });
+    asio::dispatch(socket_.get_executor(), [self = this->shared_from_this()] {
+      self->last_input_ = std::chrono::steady_clock::now();
+      self->arm_idle_timer(self->last_input_ + self->idle_timeout());
+      self->read();
+    });
   }
 
   void drain() override {
@@ -144,11 +150,10 @@ class Connection final : public ConnectionBase,
       return;
     }
     reading_ = true;
-    arm_idle_timer();
     socket_.async_read_some(asio::buffer(chunk_), [self = this->shared_from_this()](
                                                       std::error_code ec, std::size_t n) {
       self->reading_ = false;
-      self->timer_.cancel();
+      self->last_input_ = std::chrono::steady_clock::now();
       if (ec || self->closed_) {
         self->close();
         return;
@@ -163,16 +168,28 @@ class Connection final : public ConnectionBase,
     return in_.empty() && socket_.available(ec) == 0;
   }
 
-  void arm_idle_timer() {
-    timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(server_.options.limits.idle_timeout_s)));
+  /// One idle timer per connection, armed at start and re-armed from its own handler: moving
+  /// a timer on every request costs a cancelled wait (a handler run) each time, which shows in
+  /// the latency of small requests. Closes a connection waiting for input for idle_timeout_s.
+  void arm_idle_timer(std::chrono::steady_clock::time_point when) {
+    timer_.expires_at(when);
     timer_.async_wait([weak = this->weak_from_this()](std::error_code ec) {
       if (ec) return;
-      if (auto self = weak.lock()) {
-        if (self->reading_ && self->timer_.expiry() <= std::chrono::steady_clock::now())
-          self->close();
+      auto self = weak.lock();
+      if (!self || self->closed_) return;
+      const auto now = std::chrono::steady_clock::now();
+      const auto deadline = self->last_input_ + self->idle_timeout();
+      if (self->reading_ && deadline <= now) {
+        self->close();
+        return;
       }
+      // Busy answering, or input came meanwhile: look again at the new deadline.
+      self->arm_idle_timer(std::max(deadline, now + std::chrono::milliseconds(1)));
     });
+  }
+  std::chrono::steady_clock::duration idle_timeout() const {
+    return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(server_.options.limits.idle_timeout_s));
   }
 
   void received(std::size_t n) {
@@ -181,7 +198,8 @@ class Connection final : public ConnectionBase,
     std::size_t begin = 0;
     bool close_after = false;
     while (!close_after) {
-      const std::size_t end = in_.find('\n', begin);
+      // A long line arrives in many reads: search for its end only in the new bytes.
+      const std::size_t end = in_.find('\n', std::max(begin, scanned_));
       if (end == std::string::npos) break;
       std::string_view line(in_.data() + begin, end - begin);
       begin = end + 1;
@@ -193,12 +211,16 @@ class Connection final : public ConnectionBase,
       close_after = outcome.close;
     }
     in_.erase(0, begin);
+    scanned_ = in_.size();
     if (!close_after && in_.size() > limits.max_request_bytes) {
       out_ += server_.dispatcher.too_large_reply();
       out_ += '\n';
       close_after = true;
     }
-    if (close_after) in_.clear();
+    if (close_after) {
+      in_.clear();
+      scanned_ = 0;
+    }
     if (out_.empty()) {
       read();
       return;
@@ -228,11 +250,13 @@ class Connection final : public ConnectionBase,
   ServerCore& server_;
   Socket socket_;
   asio::steady_timer timer_;
-  std::array<char, 16384> chunk_{};
+  std::array<char, 65536> chunk_{};
   std::string in_;
+  std::size_t scanned_ = 0;  // in_[0, scanned_) holds no newline
   std::string out_;
   Dispatcher::Session session_;
   bool reading_ = false;
+  std::chrono::steady_clock::time_point last_input_{};
   bool closed_ = false;
   bool close_after_write_ = false;
 };
@@ -288,8 +312,9 @@ void ServerCore::begin_stop() {
 }
 
 Server::Server(const shadow::Environment& env, ServerOptions options,
-               std::optional<BundleInfo> bundle)
-    : impl_(std::make_unique<Impl>(env, std::move(options), std::move(bundle))) {}
+               std::optional<BundleInfo> bundle, CityServices services)
+    : impl_(std::make_unique<Impl>(env, std::move(options), std::move(bundle),
+                                   std::move(services))) {}
 
 Server::~Server() {
   stop();

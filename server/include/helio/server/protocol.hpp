@@ -4,9 +4,11 @@
 // server (server.hpp) and the tests drive it the same way; it never throws for client input.
 #pragma once
 
+#include "helio/mapping/bundle.hpp"
 #include "helio/shadow/environment.hpp"
 
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -25,6 +27,9 @@ inline constexpr int kInvalidParams = -32602;   ///< Missing / mistyped / non-fi
 inline constexpr int kInternalError = -32603;   ///< The environment failed unexpectedly.
 inline constexpr int kLimitExceeded = -32000;   ///< Request too large, too many connections.
 inline constexpr int kUnauthorized = -32001;    ///< Token missing or wrong.
+/// Valid request whose answer cannot be computed (no city mesh, a shadow volume that
+/// failed or a sun below the horizon).
+inline constexpr int kUnavailable = -32002;
 }  // namespace error_code
 
 /// What the server tells clients about the data it serves (all optional, for `info`).
@@ -45,6 +50,19 @@ struct Limits {
   std::size_t max_connections = 256;                     ///< Open connections at once.
   double idle_timeout_s = 60.0;     ///< A connection with no input this long is closed, s.
   std::size_t max_json_depth = 64;  ///< Nesting of arrays/objects in a request.
+  /// `plan`: the search's wall-clock limit is capped at this, s.
+  double max_plan_time_s = 10.0;
+  /// `plan`: most lattice nodes (bounds / resolution) a request may ask for.
+  std::size_t max_plan_nodes = 10'000'000;
+};
+
+class Raycaster;
+
+/// What a Dispatcher serves beyond the Environment interface. Without a bundle, `raycast`
+/// and `shadow_volume` answer kUnavailable and `plan` takes local coordinates only.
+struct CityServices {
+  /// Mesh (raycast, shadow_volume), building ids and origin (plan with geographic points).
+  std::shared_ptr<const mapping::CityBundle> bundle;
 };
 
 /// Compares two strings in time that depends only on their lengths (for tokens).
@@ -56,7 +74,7 @@ class Dispatcher {
   /// `env` must outlive the dispatcher. A non-empty token makes `hello` with that token the
   /// required first request of every connection.
   Dispatcher(const shadow::Environment& env, std::optional<BundleInfo> bundle, Limits limits,
-             std::string token = {});
+             std::string token = {}, CityServices services = {});
 
   /// State of one connection.
   struct Session {
@@ -68,8 +86,12 @@ class Dispatcher {
     bool close = false;
   };
 
-  /// Handles one request line (without its newline). Never throws.
+  /// Handles one request line (without its newline). Never throws. Common `sunlit` and
+  /// `occupied` shapes take a fast path (fast_path.hpp) that gives the same reply text.
   Outcome handle(std::string_view line, Session& session) const;
+  /// handle() without the fast path: every request through nlohmann::json (for tests and
+  /// the fuzz target, which check that both paths agree).
+  Outcome handle_general(std::string_view line, Session& session) const;
   /// The reply sent before closing a connection whose request line exceeds the limit.
   std::string too_large_reply() const;
   /// The reply sent to a connection refused because of max_connections.
@@ -83,6 +105,8 @@ class Dispatcher {
   std::optional<BundleInfo> bundle_;
   Limits limits_;
   std::string token_;
+  CityServices services_;
+  std::shared_ptr<const Raycaster> raycaster_;  // null without a mesh
 };
 
 }  // namespace helio::server

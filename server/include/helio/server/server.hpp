@@ -27,7 +27,7 @@ class Server {
  public:
   /// `env` must outlive the server and be safe to query from several threads.
   Server(const shadow::Environment& env, ServerOptions options,
-         std::optional<BundleInfo> bundle = std::nullopt);
+         std::optional<BundleInfo> bundle = std::nullopt, CityServices services = {});
   ~Server();
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
