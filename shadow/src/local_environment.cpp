@@ -99,10 +99,14 @@ std::vector<bool> LocalEnvironment::sunlit_batch(const std::vector<Eigen::Vector
   if (!s.above_horizon()) return out;
   std::vector<Eigen::Vector3d> rest;
   std::vector<std::size_t> rest_index;
-  const bool use_atlas = atlas_ && opt_.shadow_mode == ShadowMode::atlas && !opt_.fixed_sun_enu;
+  // The slot is found once for the batch (Atlas::lookup(p, t) would search it per point, and
+  // evaluate the ephemeris per point when t is near no slot). Without a slot the atlas has no
+  // answer for a sun above the horizon, so every point goes to the exact test.
+  std::optional<std::size_t> slot;
+  if (atlas_ && opt_.shadow_mode == ShadowMode::atlas && !opt_.fixed_sun_enu) slot = atlas_->slot_for(t);
   for (std::size_t i = 0; i < points.size(); ++i) {
-    if (use_atlas) {
-      const Light l = atlas_->lookup(points[i], t);
+    if (slot) {
+      const Light l = atlas_->lookup(points[i], *slot);
       if (l != Light::kUnknown) {
         out[i] = l == Light::kSunlit;
         continue;
