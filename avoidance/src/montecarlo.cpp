@@ -96,7 +96,9 @@ std::vector<MonteCarloStats> monte_carlo(int n, std::uint64_t seed,
       const planning::ScenarioWorld world = planning::load_world(sc.mission);
       const SimResult r = simulate(sc, world, mode);
       ++st.runs;
-      if (r.collisions > 0) ++st.collided;
+      const std::uint64_t run_seed = seed + std::uint64_t(i);
+      if (r.collisions > 0) ++st.collided, st.collided_seeds.push_back(run_seed);
+      if (!r.reached_goal) st.missed_seeds.push_back(run_seed);
       if (r.outcome == SimOutcome::NoPlan) ++st.no_plan;
       if (r.reached_goal) {
         ++st.reached;

@@ -38,6 +38,10 @@ std::vector<Eigen::Vector2d> horizontal(const planning::PlanResult& r) {
   return out;
 }
 
+/// Fraction of the safety distance below which a predicted turn counts as a collision
+/// course (long-way turns, see simulate()).
+constexpr double kLongWayClearance = 0.2;
+
 /// Velocity of the vehicle relative to an obstacle when flying along `dir` at speed v.
 bool course_clear(const Eigen::Vector2d& p, double dir, double v,
                   const std::vector<ObstacleEstimate>& threats, double margin, double alpha) {
@@ -46,6 +50,26 @@ bool course_clear(const Eigen::Vector2d& p, double dir, double v,
     if (vision_cone(p, o, margin, alpha).contains(std::atan2(rel.y(), rel.x()))) return false;
   }
   return true;
+}
+
+/// Distance from p (inside the map, free) to the nearest building or the ground, m.
+/// Environment::clearance also measures to the faces of the mapped box, which are no
+/// obstacles: a vehicle leaving the map crossed them and was counted as colliding. Prism
+/// scenes: the prisms and the ground exactly; other worlds: the clearance, floored at
+/// `floor_m` (no collision) when the nearest box face (sides, top) is at least as close (a
+/// building behind that face cannot be told apart through the interface).
+double building_distance(const planning::ScenarioWorld& world, const shadow::Environment& env,
+                         const Eigen::Vector3d& p, double floor_m) {
+  const Eigen::AlignedBox3d& b = env.bounds();
+  if (world.prisms) {
+    double d = p.z() - b.min().z();
+    for (const auto& q : world.prisms->prisms) d = std::min(d, std::sqrt(q.squaredExteriorDistance(p)));
+    return d;
+  }
+  const double c = env.clearance(p);
+  const double face = std::min({p.x() - b.min().x(), b.max().x() - p.x(), p.y() - b.min().y(),
+                                b.max().y() - p.y(), b.max().z() - p.z()});
+  return c >= face - 1e-9 ? std::max(c, floor_m) : c;
 }
 
 }  // namespace
@@ -148,7 +172,8 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
     if (!in_map) ++r.steps_outside_map;
     const double d_bld = !in_map ? std::numeric_limits<double>::infinity()
                          : env.occupied(p) ? -K.body_radius_m
-                                           : env.clearance(p) - K.body_radius_m;
+                                           : building_distance(world, env, p, K.body_radius_m) -
+                                                 K.body_radius_m;
     const double nearest = std::min(d_obs, d_bld);
     r.min_clearance_m = std::min(r.min_clearance_m, nearest);
     r.min_obstacle_distance_m = std::min(r.min_obstacle_distance_m, d_obs);
@@ -294,6 +319,33 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
         keep_id = threats[m].id;
         u = sliding_mode_turn_rate(s.heading, cmd.heading, K.u_max_rad_s, dt);
         v = cmd.speed;
+        // A large heading change (the kept edge vetoed, the other edge behind) swept the
+        // short way round can carry the vehicle through the obstacle it avoids (Monte
+        // Carlo seed 32): fly both turns at u_max against the obstacle's constant-velocity
+        // prediction and take the long way when the short one comes within a fifth of the
+        // safety distance and the long one stays farther off. (At the full safety distance
+        // the vehicle looped round static obstacles: the long way is a detour of its own.)
+        const double err = wrap_angle(cmd.heading - s.heading);
+        if (std::abs(err) > K.u_max_rad_s * dt) {
+          auto turn_clearance = [&](double sign, double sweep) {
+            VehicleState q = s;
+            Eigen::Vector2d c = threats[m].centre;
+            double m_clear = std::numeric_limits<double>::infinity();
+            for (double turned = 0; turned < sweep; turned += K.u_max_rad_s * dt) {
+              q = step(q, v, sign * K.u_max_rad_s, dt, K);
+              c += dt * threats[m].velocity;
+              m_clear = std::min(m_clear, (q.position() - c).norm() - threats[m].radius_m -
+                                              K.body_radius_m);
+            }
+            return m_clear;
+          };
+          const double sgn = err > 0 ? 1.0 : -1.0;
+          const double short_way = turn_clearance(sgn, std::abs(err));
+          if (short_way < kLongWayClearance * C.safety_distance_m) {
+            const double long_way = turn_clearance(-sgn, 2 * std::numbers::pi - std::abs(err));
+            if (long_way > short_way) u = -sgn * K.u_max_rad_s;
+          }
+        }
       } else if (mode == SimMode::Hybrid && C.replan_distance_m > 0 &&
                  path_dist > C.replan_distance_m && t - last_replan >= C.replan_interval_s) {
         // Strayed too far from the plan: replan from here (the planner's start snaps to the
@@ -314,9 +366,15 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
     // but a detour round an unknown obstacle can end next to a building, out of the plan's
     // clearance. When the course ahead within the turning distance 2 v / u_max + d_safe
     // comes closer than d_safe to a known building, turn at u_max to the side whose probes
-    // (45 and 90 deg off the heading) are clearer.
+    // (45 and 90 deg off the heading) are clearer of buildings -- unless the tracked
+    // obstacles (constant velocity, over the time the probes take to fly) come within d_safe
+    // on that side while the other side is clear of buildings by d_safe: then that side. A
+    // guard blind to the tracks steered the vehicle into moving obstacles (Monte Carlo seeds
+    // 32, 93); buildings keep priority because they are certain and the tracks are not.
+    bool guard = false;
     if (mode == SimMode::Hybrid) {
-      const double reach = 2 * std::max(v, K.v_min_mps) / K.u_max_rad_s + C.safety_distance_m;
+      const double vg = std::max(v, K.v_min_mps);
+      const double reach = 2 * vg / K.u_max_rad_s + C.safety_distance_m;
       auto min_clear = [&](double dir, double len) {
         double m = std::numeric_limits<double>::infinity();
         for (double a = 1; a <= len; a += 1)
@@ -324,12 +382,34 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
                                                         s.y + a * std::sin(dir), z)));
         return m;
       };
+      // Closest approach (surface distance, m) to the tracked obstacles when flying along
+      // dir at vg for `len` metres: relative motion d0 + (v dir - v_o) tau, tau in [0, len/vg].
+      auto obstacle_clear = [&](double dir, double len) {
+        double m = std::numeric_limits<double>::infinity();
+        const Eigen::Vector2d vel = vg * Eigen::Vector2d(std::cos(dir), std::sin(dir));
+        for (const auto& o : est) {
+          const Eigen::Vector2d d0 = s.position() - o.centre, w = vel - o.velocity;
+          const double tau = std::clamp(w.squaredNorm() > 0 ? -d0.dot(w) / w.squaredNorm() : 0.0,
+                                        0.0, len / vg);
+          m = std::min(m, (d0 + tau * w).norm() - o.radius_m - K.body_radius_m);
+        }
+        return m;
+      };
       if (min_clear(s.heading, reach) < C.safety_distance_m) {
-        const double left = std::min(min_clear(s.heading + 0.785, reach),
-                                     min_clear(s.heading + 1.571, reach));
-        const double right = std::min(min_clear(s.heading - 0.785, reach),
-                                      min_clear(s.heading - 1.571, reach));
-        u = left >= right ? K.u_max_rad_s : -K.u_max_rad_s;
+        const double l1 = s.heading + 0.785, l2 = s.heading + 1.571;
+        const double r1 = s.heading - 0.785, r2 = s.heading - 1.571;
+        const double left = std::min(min_clear(l1, reach), min_clear(l2, reach));
+        const double right = std::min(min_clear(r1, reach), min_clear(r2, reach));
+        bool turn_left = left >= right;
+        const double ob_pref = turn_left ? std::min(obstacle_clear(l1, reach), obstacle_clear(l2, reach))
+                                         : std::min(obstacle_clear(r1, reach), obstacle_clear(r2, reach));
+        const double ob_other = turn_left ? std::min(obstacle_clear(r1, reach), obstacle_clear(r2, reach))
+                                          : std::min(obstacle_clear(l1, reach), obstacle_clear(l2, reach));
+        const double bld_other = turn_left ? right : left;
+        if (ob_pref < C.safety_distance_m && bld_other >= C.safety_distance_m && ob_other > ob_pref)
+          turn_left = !turn_left;
+        u = turn_left ? K.u_max_rad_s : -K.u_max_rad_s;
+        guard = true;
         ++r.map_guard_steps;
       }
     }
@@ -344,6 +424,7 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
     st.speed = v;
     st.turn_rate = u;
     st.mode = avoiding ? 1 : 0;
+    st.map_guard = guard;
     st.sensor = sensor_status;
     st.nearest_m = nearest;
     st.battery_j = battery;

@@ -85,6 +85,16 @@ int run_monte_carlo(const Args& a) {
                   s.mean_energy_j, s.mean_time_s);
     std::cout << b;
     table += b;
+    // Which runs failed, so that a failure can be replayed (random_scenario(seed)).
+    auto seeds_line = [&](const char* what, const std::vector<std::uint64_t>& v) {
+      if (v.empty()) return;
+      std::string line = std::string("  ") + what + " seeds:";
+      for (auto sd : v) line += " " + std::to_string(sd);
+      std::cout << line << "\n";
+      table += line + "\n";
+    };
+    seeds_line("collided", s.collided_seeds);
+    seeds_line("missed goal", s.missed_seeds);
     list.push_back({{"mode", to_string(s.mode)},
                     {"runs", s.runs},
                     {"collided", s.collided},
@@ -94,6 +104,8 @@ int run_monte_carlo(const Args& a) {
                     {"goal_rate", double(s.reached) / s.runs},
                     {"mean_net_energy_j", s.mean_energy_j},
                     {"mean_time_s", s.mean_time_s},
+                    {"collided_seeds", s.collided_seeds},
+                    {"missed_goal_seeds", s.missed_seeds},
                     {"seed", seed}});
   }
   planning::write_text_file(std::filesystem::path(a.out) / "monte_carlo.json", list.dump(2) + "\n");

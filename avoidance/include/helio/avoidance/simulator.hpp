@@ -58,6 +58,7 @@ struct SimStep {
   double nearest_m = 0;  ///< True distance to the nearest surface (obstacle or building), m.
   double battery_j = 0;
   bool sunlit = false;
+  bool map_guard = false;  ///< The hybrid map guard set the turn rate in this step.
 };
 
 /// Ground-truth and estimated obstacle positions for the plots.
@@ -83,8 +84,8 @@ struct SimResult {
   double battery_final_j = 0;
   double battery_min_j = 0;
   int replans = 0, avoidance_switches = 0;
-  long steps_outside_map = 0;
-  long map_guard_steps = 0;      ///< Steps in which the hybrid map guard turned the vehicle.    ///< Steps flown outside the mapped box (not collisions).
+  long steps_outside_map = 0;    ///< Steps flown outside the mapped box (not collisions).
+  long map_guard_steps = 0;      ///< Steps in which the hybrid map guard turned the vehicle.
   double velocity_error_rms_mps = 0;  ///< Tracked vs true obstacle velocity (confirmed tracks).
   double velocity_error_max_mps = 0;
   std::size_t frames = 0;
@@ -126,6 +127,8 @@ struct MonteCarloStats {
   SimMode mode = SimMode::Hybrid;
   int runs = 0, collided = 0, reached = 0, no_plan = 0;
   double mean_energy_j = 0, mean_time_s = 0;  ///< Over runs that reached the goal.
+  std::vector<std::uint64_t> collided_seeds;  ///< Seeds of the runs with a collision.
+  std::vector<std::uint64_t> missed_seeds;    ///< Seeds of the runs that did not reach the goal.
 };
 /// Runs `n` random scenarios with seeds seed, seed+1, ... in each mode.
 std::vector<MonteCarloStats> monte_carlo(int n, std::uint64_t seed,
