@@ -5,7 +5,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${OUT:-$root/out}
 "$root/scripts/install-deps.sh"
-BUILD_DIR=${BUILD_DIR:-$root/build} "$root/scripts/build.sh"
+BUILD_DIR=${BUILD_DIR:-$root/build} "$root/scripts/build.sh" -DHELIO_BUILD_BENCH=ON
 helio=${BUILD_DIR:-$root/build}/server/helio
 mkdir -p "$out"
 

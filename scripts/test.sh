@@ -17,19 +17,24 @@ run_suite() {
 
 status=0
 echo "== release build"
-BUILD_DIR=$root/build "$root/scripts/build.sh"
+# Benchmarks are not needed to test (scripts/demo.sh builds them); leaving them out keeps the
+# whole run under 30 minutes on the 2-core machine.
+BUILD_DIR=$root/build "$root/scripts/build.sh" -DHELIO_BUILD_BENCH=OFF
 run_suite "$root/build" release || status=1
 
 if [ "${HELIO_SKIP_SANITIZERS:-0}" != 1 ]; then
-  echo "== AddressSanitizer + UndefinedBehaviorSanitizer build of the unit tests"
+  echo "== AddressSanitizer + UndefinedBehaviorSanitizer build (clang-14) of the unit tests and the fuzz target"
+  # clang, so that the libFuzzer target of the request parser comes from the same build;
   # -O1 without debug info: CGAL-heavy sources compile much faster, sanitizers still see all.
   BUILD_DIR=$root/build-asan BUILD_TYPE=None "$root/scripts/build.sh" \
-    -DHELIO_SANITIZE=ON -DHELIO_BUILD_BENCH=OFF -DCMAKE_CXX_FLAGS=-O1 -DCMAKE_C_FLAGS=-O1
+    -DHELIO_SANITIZE=ON -DHELIO_BUILD_BENCH=OFF -DHELIO_BUILD_FUZZ=ON \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+    -DCMAKE_CXX_FLAGS=-O1 -DCMAKE_C_FLAGS=-O1
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
     run_suite "$root/build-asan" sanitizer || status=1
-fi
-if [ "${HELIO_SKIP_FUZZ:-0}" != 1 ]; then
-  echo "== libFuzzer on the server's request parser (bounded time, corpus in tests/fuzz/corpus)"
-  FUZZ_SECONDS=${FUZZ_SECONDS:-45} JOBS=${JOBS:-2} "$root/scripts/fuzz.sh" || status=1
+  if [ "${HELIO_SKIP_FUZZ:-0}" != 1 ]; then
+    echo "== libFuzzer on the server's request parser (bounded time, corpus in tests/fuzz/corpus)"
+    FUZZ_BUILD_DIR=$root/build-asan FUZZ_SECONDS=${FUZZ_SECONDS:-45} "$root/scripts/fuzz.sh" || status=1
+  fi
 fi
 exit $status

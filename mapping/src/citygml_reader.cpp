@@ -267,7 +267,7 @@ XmlScan scan_xml(const std::string& text, const std::string& file_name) {
 
 // Keeps libcitygml's messages (it logs benign schema deviations as errors, too) so that a
 // failure can be explained and the rest summarised as one warning.
-class CapturingLogger : public citygml::CityGMLLogger {
+class CapturingLogger final : public citygml::CityGMLLogger {
  public:
   CapturingLogger() : citygml::CityGMLLogger(LOGLEVEL::LL_WARNING) {}
   void log(LOGLEVEL level, const std::string& message, const char* /*file*/ = nullptr,

@@ -14,7 +14,9 @@
 // manager in that order, so ways never come before their nodes.
 // GCC 12 false positive inside osmium's AreaBuilder::set_user (strlen on the user name of
 // an object it has just copied), reported at our instantiation: silence it for this file.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wstringop-overread"
+#endif
 
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"

@@ -109,7 +109,13 @@ shadow::UtcTime time_param(const json& params) {
       invalid(std::string("params.time: ") + e.what());
     }
   }
-  if (t.is_number()) return shadow::UtcTime{finite_number(t, "params.time")};
+  if (t.is_number()) {
+    const double unix_s = finite_number(t, "params.time");
+    // Years 0001 to 9999, as ISO 8601 strings can express.
+    if (unix_s < -62135596800.0 || unix_s > 253402300799.0)
+      invalid("params.time: POSIX seconds outside the years 0001 to 9999");
+    return shadow::UtcTime{unix_s};
+  }
   invalid("params.time: expected an ISO 8601 string (or POSIX seconds)");
 }
 

@@ -60,6 +60,10 @@ struct Observed {
 Observed observe(double lat_deg, double lon_deg, double height_m, UtcTime t,
                  const Atmosphere& atm) {
   if (!std::isfinite(t.unix_s)) throw RangeError("sun_position: time is not finite");
+  // Years 0001 to 9999 (also keeps the day count below inside a long; found by the fuzzer).
+  if (t.unix_s < -62135596800.0 || t.unix_s > 253402300799.0)
+    throw RangeError("sun_position: time " + std::to_string(t.unix_s) +
+                     " s since 1970 is outside the years 0001 to 9999");
   // UTC calendar fields from POSIX seconds (leap seconds are not counted in POSIX time, so
   // the day number and the second of the day are exact; ERFA handles the UTC day length).
   using namespace std::chrono;

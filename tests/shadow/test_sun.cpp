@@ -234,6 +234,11 @@ TEST(Sun, InputChecksNameTheValue) {
   EXPECT_NO_THROW(sun_position(90, 359.9, 0, t));
   EXPECT_NO_THROW(sun_position(-90, -180, 0, t));
   EXPECT_THROW(sun_position(0, 0, 0, UtcTime{std::nan("")}), RangeError);
+  // Huge times (found by the fuzzer through the server's "time": 1e300) are refused, not
+  // converted to a day count that overflows.
+  EXPECT_THROW(sun_position(0, 0, 0, UtcTime{1e300}), RangeError);
+  EXPECT_THROW(sun_position(0, 0, 0, UtcTime{-1e12}), RangeError);
+  EXPECT_NO_THROW(sun_position(0, 0, 0, UtcTime{253402300000.0}));  // 9999-12-31
   Atmosphere bad;
   bad.relative_humidity = 2;
   EXPECT_THROW(sun_position(0, 0, 0, t, bad), RangeError);
