@@ -17,6 +17,7 @@
 #include <system_error>
 #include <thread>
 #include <unordered_map>
+#include <type_traits>
 #include <vector>
 
 namespace helio::server {
@@ -284,6 +285,12 @@ void ServerCore::accept(Acceptor& acceptor) {
         if (!stopping && acceptor.is_open()) accept(acceptor);
       });
       return;
+    }
+    if constexpr (std::is_same_v<typename Acceptor::protocol_type, asio::ip::tcp>) {
+      // Replies are small and latency-bound: without TCP_NODELAY, Nagle's algorithm holds a
+      // reply back until the client's (delayed) ACK arrives, up to 40 ms.
+      std::error_code ignored;
+      socket.set_option(asio::ip::tcp::no_delay(true), ignored);
     }
     auto conn = std::make_shared<Connection<Socket>>(*this, std::move(socket));
     if (add(conn.get(), conn)) {
