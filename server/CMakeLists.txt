@@ -21,7 +21,8 @@ if(HELIO_BUILD_FUZZ)
   add_executable(fuzz_request fuzz/fuzz_request.cpp src/protocol.cpp src/fast_path.cpp
                               src/raycast.cpp)
   helio_set_defaults(fuzz_request)
-  target_include_directories(fuzz_request PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(fuzz_request PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                                  ${PROJECT_SOURCE_DIR}/tests)
   target_compile_options(fuzz_request PRIVATE -g -fsanitize=fuzzer,address,undefined
                                               -fno-sanitize-recover=undefined)
   target_link_options(fuzz_request PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -9,6 +9,7 @@
 #include "helio/server/fast_path.hpp"
 #include "helio/server/protocol.hpp"
 #include "helio/shadow/sun.hpp"
+#include "server/city_fixture.hpp"  // the box city of the server tests (tests/)
 
 #include <nlohmann/json.hpp>
 
@@ -42,24 +43,6 @@ class FuzzEnv final : public helio::shadow::Environment {
   }
 };
 
-std::shared_ptr<const helio::mapping::CityBundle> box_city() {
-  auto c = std::make_shared<helio::mapping::CityBundle>();
-  auto& m = c->mesh;
-  for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back(i & 1 ? 20.0 : 10.0, i & 2 ? 20.0 : 10.0, i & 4 ? 30.0 : 0.0);
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    m.triangles.push_back({std::uint32_t(q[0]), std::uint32_t(q[1]), std::uint32_t(q[2])});
-    m.triangles.push_back({std::uint32_t(q[0]), std::uint32_t(q[2]), std::uint32_t(q[3])});
-  }
-  m.triangle_building.assign(m.triangles.size(), 0);
-  helio::mapping::Building b;
-  b.id = "box";
-  c->buildings.push_back(b);
-  return c;
-}
-
 [[noreturn]] void finding(const char* what, std::string_view reply) {
   std::fprintf(stderr, "fuzz_request: %s: %.*s\n", what, static_cast<int>(reply.size()), reply.data());
   std::abort();
@@ -90,7 +73,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     limits.max_plan_time_s = 0.05;  // plan requests must not make the fuzzer time out
     limits.max_plan_nodes = 20000;
     return helio::server::Dispatcher(env, helio::server::BundleInfo{}, limits, {},
-                                     helio::server::CityServices{box_city()});
+                                     helio::server::CityServices{helio::server::test::box_city()});
   }();
   helio::server::Dispatcher::Session session;
   std::string_view rest(reinterpret_cast<const char*>(data), size);
