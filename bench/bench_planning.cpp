@@ -1,4 +1,4 @@
-// Planner benchmarks: A* node expansions per second (radix heap vs binary heap) and the
+// Planner benchmarks: A* node expansions per second (queues, canonical pruning) and the
 // energy- and time-optimal planners on a large city-like lattice (500 x 170 x 40 nodes at 2 m,
 // random prisms). Results: docs/planning.md.
 #include "helio/planning/astar.hpp"
@@ -45,17 +45,19 @@ const City& city() {
   return c;
 }
 
-void BM_AStar(benchmark::State& state, QueueKind kind, double weight) {
+void BM_AStar(benchmark::State& state, QueueKind kind, double weight, bool canonical) {
   const auto& c = city();
   ShortestPathSearch sp(*c.lat);
-  std::size_t expanded = 0;
+  std::size_t expanded = 0, generated = 0;
   for (auto _ : state) {
-    const auto p = sp.run(c.s, c.g, kind, SIZE_MAX, weight);
+    const auto p = sp.run(c.s, c.g, kind, SIZE_MAX, weight, canonical);
     benchmark::DoNotOptimize(p.cost_m);
     expanded += p.expanded;
+    generated += p.generated;
   }
   state.counters["expansions_per_s"] =
       benchmark::Counter(double(expanded), benchmark::Counter::kIsRate);
+  state.counters["successors_per_expansion"] = double(generated) / double(expanded);
   state.counters["nodes"] = double(c.lat->size());
 }
 
@@ -85,12 +87,14 @@ void BM_TimeOptimal(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_AStar, bucket, QueueKind::Bucket, 1.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AStar, radix, QueueKind::Radix, 1.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AStar, binary_heap, QueueKind::BinaryHeap, 1.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AStar, dijkstra_bucket, QueueKind::Bucket, 0.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AStar, dijkstra_radix, QueueKind::Radix, 0.0)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AStar, dijkstra_heap, QueueKind::BinaryHeap, 0.0)->Unit(benchmark::kMillisecond);
+// Default (bucket queue, canonical pruning), then each change on its own, then the baselines.
+BENCHMARK_CAPTURE(BM_AStar, bucket, QueueKind::Bucket, 1.0, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, bucket_unpruned, QueueKind::Bucket, 1.0, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, binary_heap, QueueKind::BinaryHeap, 1.0, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, binary_heap_unpruned, QueueKind::BinaryHeap, 1.0, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, radix_unpruned, QueueKind::Radix, 1.0, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, dijkstra_bucket, QueueKind::Bucket, 0.0, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AStar, dijkstra_heap_unpruned, QueueKind::BinaryHeap, 0.0, false)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_EnergyOptimal)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK(BM_TimeOptimal)->Unit(benchmark::kMillisecond)->Iterations(1);
 

@@ -3,6 +3,7 @@
 #include "helio/planning/radix_heap.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <functional>
@@ -12,35 +13,55 @@
 namespace helio::planning {
 namespace {
 
+constexpr double kSqrt2 = 1.4142135623730951, kSqrt3 = 1.7320508075688772;
+
+/// Length in cells of a path with n[0] straight, n[1] face-diagonal and n[2] cube-diagonal
+/// moves. Always evaluated in this one order, so paths with the same counts get bit-identical
+/// lengths whatever order their moves came in; that makes ties in f exact (see search()).
+/// (No -ffp-contract surprise: the build targets baseline x86-64, which has no FMA.)
+inline double path_cells(std::uint32_t n0, std::uint32_t n1, std::uint32_t n2) {
+  return double(n0) + double(n1) * kSqrt2 + double(n2) * kSqrt3;
+}
+
+/// A queue entry: f and g in cells, the node.
+struct Entry {
+  double f;
+  double g;
+  std::uint32_t v;
+};
+
+/// Heap order on (f, g): a below b when a comes out later. A function object, so that the
+/// heap algorithms inline it.
+struct Later {
+  bool operator()(const Entry& a, const Entry& b) const {
+    return a.f > b.f || (a.f == b.f && a.g > b.g);
+  }
+};
+
 class BinaryQueue {
  public:
   bool empty() const { return q_.empty(); }
-  void push(double f, std::uint32_t v) { q_.emplace(f, v); }
-  std::pair<double, std::uint32_t> pop() {
-    auto e = q_.top();
+  void push(double f, double g, std::uint32_t v) { q_.push(Entry{f, g, v}); }
+  std::uint32_t pop() {
+    const std::uint32_t v = q_.top().v;
     q_.pop();
-    return e;
+    return v;
   }
 
  private:
-  std::priority_queue<std::pair<double, std::uint32_t>, std::vector<std::pair<double, std::uint32_t>>,
-                      std::greater<>>
-      q_;
+  std::priority_queue<Entry, std::vector<Entry>, Later> q_;
 };
 
 class RadixQueue {
  public:
   bool empty() const { return h_.empty(); }
-  void push(double f, std::uint32_t v) {
+  void push(double f, double, std::uint32_t v) {
     // A consistent heuristic makes f monotone up to rounding; clamp ulp-level violations.
     std::uint64_t k = monotone_key(f);
     if (k < h_.last()) k = h_.last();
     h_.push(k, v);
   }
-  std::pair<double, std::uint32_t> pop() {
-    auto e = h_.pop();
-    return {0.0, e.second};
-  }
+  std::uint32_t pop() { return h_.pop().second; }
 
  private:
   RadixHeap<std::uint32_t> h_;
@@ -48,10 +69,13 @@ class RadixQueue {
 
 /// Bucket queue over f for a monotone search: bucket b holds keys in [b*width, (b+1)*width), a
 /// circular array of them covers the largest step f can take in one relaxation, and the bucket
-/// being popped is a binary heap, so the order is exact (equal to a heap's) while pushes into
-/// later buckets are appends. f never decreases by more than rounding for a consistent
-/// heuristic with weight <= 1; smaller keys are clamped to the current bucket (as the radix
-/// heap does), which only a weighted search (w > 1, not exact anyway) can cause.
+/// being popped is a binary heap on (f, then g), so the order is exactly (f, g)-lexicographic
+/// while pushes into later buckets are appends. The order on g among equal f is what canonical
+/// pruning needs: every optimal predecessor of a node (smaller g, f no larger) is expanded
+/// before the node itself, so the node's set of optimal incoming moves is complete.
+/// f never decreases by more than rounding for a consistent heuristic with weight <= 1; smaller
+/// keys are clamped to the current bucket (as the radix heap does), which only a weighted
+/// search (w > 1, not exact anyway) can cause.
 class BucketQueue {
  public:
   BucketQueue(double width, double max_step) : inv_width_(1.0 / width) {
@@ -60,37 +84,37 @@ class BucketQueue {
     mask_ = buckets_.size() - 1;
   }
   bool empty() const { return size_ == 0; }
-  void push(double f, std::uint32_t v) {
+  void push(double f, double g, std::uint32_t v) {
     std::int64_t b = static_cast<std::int64_t>(f * inv_width_);
     if (size_ == 0 && current_.empty()) cur_ = b;  // first push, or restart after draining
     if (b <= cur_) {
-      current_.emplace_back(f, v);
-      std::push_heap(current_.begin(), current_.end(), std::greater<>{});
+      current_.push_back(Entry{f, g, v});
+      std::push_heap(current_.begin(), current_.end(), Later{});
     } else {
-      buckets_[static_cast<std::size_t>(b) & mask_].emplace_back(f, v);
+      buckets_[static_cast<std::size_t>(b) & mask_].push_back(Entry{f, g, v});
     }
     ++size_;
   }
-  std::pair<double, std::uint32_t> pop() {
+  std::uint32_t pop() {
     while (current_.empty()) {
       ++cur_;
       auto& next = buckets_[static_cast<std::size_t>(cur_) & mask_];
       if (next.empty()) continue;
       current_.swap(next);
-      std::make_heap(current_.begin(), current_.end(), std::greater<>{});
+      std::make_heap(current_.begin(), current_.end(), Later{});
     }
-    std::pop_heap(current_.begin(), current_.end(), std::greater<>{});
-    auto e = current_.back();
+    std::pop_heap(current_.begin(), current_.end(), Later{});
+    const std::uint32_t v = current_.back().v;
     current_.pop_back();
     --size_;
-    return e;
+    return v;
   }
 
  private:
   double inv_width_;
-  std::vector<std::vector<std::pair<double, std::uint32_t>>> buckets_;
+  std::vector<std::vector<Entry>> buckets_;
   std::size_t mask_ = 0;
-  std::vector<std::pair<double, std::uint32_t>> current_;
+  std::vector<Entry> current_;
   std::int64_t cur_ = 0;
   std::size_t size_ = 0;
 };
@@ -98,15 +122,17 @@ class BucketQueue {
 }  // namespace
 
 ShortestPathSearch::ShortestPathSearch(const Lattice& lattice)
-    : lat_(lattice), st_(lattice.size(), NodeState{0, 0, 0}) {}
+    : lat_(lattice), counts_(lattice.size()), dirs_(lattice.size(), 0), state_(lattice.size(), 0),
+      parent_move_(lattice.size(), 0) {}
 
 GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind queue,
-                                 std::size_t max_expansions, double w) {
+                                 std::size_t max_expansions, double w, bool canonical) {
+  // The pruning needs (f, g) order and a consistent heuristic; the radix heap orders by f only.
+  prune_ = canonical && w <= 1.0 && queue != QueueKind::Radix;
   if (queue == QueueKind::Bucket) {
-    // Largest rise of f in one move: the move's length plus w times the heuristic's change
-    // (at most the move's length, in cells times r), i.e. (1 + w) * sqrt(3) * r.
-    const double r = lat_.resolution();
-    BucketQueue q(r / 16, (1 + std::max(w, 1.0)) * std::sqrt(3.0) * r);
+    // Keys are in cells. Largest rise of f in one move: the move's length plus w times the
+    // heuristic's change (at most the move's length), i.e. (1 + w) * sqrt(3).
+    BucketQueue q(1.0 / 4096, (1 + std::max(w, 1.0)) * kSqrt3);
     return search(s, g, max_expansions, w, q);
   }
   if (queue == QueueKind::Radix) {
@@ -122,42 +148,72 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
                                     std::size_t max_expansions, double w, Queue& q) {
   GridPath out;
   if (s >= lat_.size() || goal >= lat_.size() || !lat_.free(s) || !lat_.free(goal)) return out;
-  if (gen_ >= std::numeric_limits<std::uint32_t>::max() - 3) {
-    for (auto& n : st_) n.stamp = 0;
+  if (gen_ >= 127) {
+    std::fill(state_.begin(), state_.end(), std::uint8_t{0});
     gen_ = 0;
   }
-  gen_ += 2;
-  const std::uint32_t open = gen_, closed = gen_ + 1;
-  const double r = lat_.resolution();
-  const double hw = w * r;
+  ++gen_;
+  const std::uint8_t open = static_cast<std::uint8_t>(2 * gen_), closed = open + 1;
   const int nx = lat_.nx(), ny = lat_.ny();
   const auto gc = lat_.coords(goal);
-  std::array<double, 26> len{};
   std::array<std::int64_t, 26> off{};
-  std::array<int, 26> mdx{}, mdy{}, mdz{};
+  std::array<int, 26> mdx{}, mdy{}, mdz{}, kind{};
   for (int m = 0; m < 26; ++m) {
-    len[m] = lat_.move_length_m(m);
     off[m] = lat_.offset(m);
-    mdx[m] = lattice_moves()[m].dx;
-    mdy[m] = lattice_moves()[m].dy;
-    mdz[m] = lattice_moves()[m].dz;
+    const Move& mv = lattice_moves()[m];
+    mdx[m] = mv.dx;
+    mdy[m] = mv.dy;
+    mdz[m] = mv.dz;
+    kind[m] = std::abs(mv.dx) + std::abs(mv.dy) + std::abs(mv.dz) - 1;  // 0, 1, 2
   }
+  // within[d]: the moves whose non-zero components are a subset of d's, with d's signs (d
+  // itself included). The canonical successors after arriving by d, diagonal first.
+  std::array<std::uint32_t, 26> within{};
+  for (int d = 0; d < 26; ++d)
+    for (int e = 0; e < 26; ++e) {
+      const Move& a = lattice_moves()[d];
+      const Move& b = lattice_moves()[e];
+      if ((b.dx == 0 || b.dx == a.dx) && (b.dy == 0 || b.dy == a.dy) && (b.dz == 0 || b.dz == a.dz))
+        within[d] |= 1u << e;
+    }
+  constexpr std::uint32_t kAllMoves = (1u << 26) - 1;
   std::array<std::int64_t, 9> row_offsets{};
   for (int dz = -1, i = 0; dz <= 1; ++dz)
     for (int dy = -1; dy <= 1; ++dy) row_offsets[i++] = (std::int64_t(dz) * ny + dy) * nx;
-  st_[s] = NodeState{0.0, open, s};
-  q.push(hw * octile_cells(gc.x() - lat_.coords(s).x(), gc.y() - lat_.coords(s).y(),
-                           gc.z() - lat_.coords(s).z()),
-         s);
-  NodeState* st = st_.data();
+  // f = g + w h in cells. The octile heuristic is itself a move count (c cube diagonals,
+  // b - c face diagonals, a - b straight moves for sorted |d| = a >= b >= c), so for w = 1
+  // f is path_cells() of summed counts and two nodes with equal f as real numbers get equal
+  // doubles: ties are exact, and the queue's deeper-first rule among them is well defined.
+  auto f_of = [w](const MoveCounts& n, int dx, int dy, int dz) {
+    int a = dx < 0 ? -dx : dx, b = dy < 0 ? -dy : dy, c = dz < 0 ? -dz : dz;
+    if (a < b) std::swap(a, b);
+    if (b < c) std::swap(b, c);
+    if (a < b) std::swap(a, b);
+    const auto h0 = std::uint32_t(a - b), h1 = std::uint32_t(b - c), h2 = std::uint32_t(c);
+    if (w == 1.0) return path_cells(n[0] + h0, n[1] + h1, n[2] + h2);
+    return path_cells(n[0], n[1], n[2]) + w * path_cells(h0, h1, h2);
+  };
+  MoveCounts* counts = counts_.data();
+  std::uint32_t* dirs = dirs_.data();
+  std::uint8_t* state = state_.data();
+  std::uint8_t* parent = parent_move_.data();
+  counts[s] = MoveCounts{0, 0, 0};
+  dirs[s] = 0;  // no incoming move: all successors
+  state[s] = open;
+  {
+    const auto sc = lat_.coords(s);
+    q.push(f_of(counts[s], gc.x() - sc.x(), gc.y() - sc.y(), gc.z() - sc.z()), 0.0, s);
+  }
   while (!q.empty()) {
-    const std::uint32_t u = q.pop().second;
-    NodeState& su = st[u];
-    if (su.stamp == closed) continue;
-    // The 26 neighbours lie in 9 rows (dy, dz) of the flat array, far apart in memory: start
+    const std::uint32_t u = q.pop();
+    if (state[u] == closed) continue;  // a stale queue entry (the node was improved later)
+    // The 26 neighbours lie in 9 rows (dy, dz) of the flat arrays, far apart in memory: start
     // loading those cache lines now rather than miss on each neighbour in turn.
-    for (std::int64_t row : row_offsets) __builtin_prefetch(st + (std::int64_t(u) + row), 1);
-    su.stamp = closed;
+    for (std::int64_t row : row_offsets) {
+      __builtin_prefetch(state + (std::int64_t(u) + row), 1);
+      __builtin_prefetch(counts + (std::int64_t(u) + row), 1);
+    }
+    state[u] = closed;
     ++out.expanded;
     if (u == goal) {
       out.found = true;
@@ -167,30 +223,48 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal,
       out.limit_hit = true;
       break;
     }
-    const double gu = su.g;
+    const MoveCounts nu = counts[u];
     const int ui = static_cast<int>(u % static_cast<std::uint32_t>(nx));
     const std::uint32_t rest = u / static_cast<std::uint32_t>(nx);
     const int uj = static_cast<int>(rest % static_cast<std::uint32_t>(ny));
     const int uk = static_cast<int>(rest / static_cast<std::uint32_t>(ny));
     const int gx = gc.x() - ui, gy = gc.y() - uj, gz = gc.z() - uk;
     std::uint32_t mask = lat_.move_mask(u);
+    if (prune_ && mask == kAllMoves && dirs[u] != 0) {
+      // All 26 neighbours free (so the whole 3x3x3 cube is): keep only the canonical
+      // successors of the node's optimal incoming moves (see the header).
+      std::uint32_t canonical = 0;
+      for (std::uint32_t in = dirs[u]; in; in &= in - 1) canonical |= within[std::countr_zero(in)];
+      mask = canonical;
+    }
+    out.generated += static_cast<std::size_t>(std::popcount(mask));
     while (mask) {
       const int m = std::countr_zero(mask);
       mask &= mask - 1;
       const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + off[m]);
-      NodeState& sv = st[v];
-      if (sv.stamp == closed) continue;
-      const double ng = gu + len[m];
-      if (sv.stamp == open && ng >= sv.g) continue;
-      sv.g = ng;
-      sv.stamp = open;
-      sv.parent = u;
-      q.push(ng + hw * octile_cells(gx - mdx[m], gy - mdy[m], gz - mdz[m]), v);
+      const std::uint8_t sv = state[v];
+      if (sv == closed) continue;
+      MoveCounts nv = nu;
+      ++nv[static_cast<std::size_t>(kind[m])];
+      const double ng = path_cells(nv[0], nv[1], nv[2]);
+      if (sv == open) {
+        if (nv == counts[v]) {  // an equally short way in (exact: same move counts)
+          dirs[v] |= 1u << m;
+          continue;
+        }
+        if (ng >= path_cells(counts[v][0], counts[v][1], counts[v][2])) continue;
+      }
+      counts[v] = nv;
+      dirs[v] = 1u << m;
+      state[v] = open;
+      parent[v] = static_cast<std::uint8_t>(m);
+      q.push(f_of(nv, gx - mdx[m], gy - mdy[m], gz - mdz[m]), ng, v);
     }
   }
   if (out.found) {
-    out.cost_m = st[goal].g;
-    for (std::uint32_t v = goal;; v = st[v].parent) {
+    const MoveCounts& n = counts[goal];
+    out.cost_m = path_cells(n[0], n[1], n[2]) * lat_.resolution();
+    for (std::uint32_t v = goal;; v = static_cast<std::uint32_t>(std::int64_t(v) - off[parent[v]])) {
       out.nodes.push_back(v);
       if (v == s) break;
     }

@@ -221,3 +221,69 @@ TEST(AStar, MatchesDijkstraOnRandomLattices) {
   }
   EXPECT_GT(found, 60);  // the random instances are not all disconnected
 }
+
+// Canonical pruning only acts where a node's whole 3x3x3 neighbourhood is free, so it needs
+// larger, sparser lattices than the test above: there, with and without pruning, as A* and as
+// Dijkstra (weight 0), every queue must still give the independent Dijkstra's cost.
+TEST(AStar, CanonicalPruningStaysExactOnSparseLattices) {
+  std::mt19937 rng(11);
+  int compared = 0;
+  std::size_t generated_pruned = 0, generated_full = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const int nx = 12 + trial % 7, ny = 10 + trial % 5, nz = 5 + trial % 3;
+    const double r = 2.0;
+    GridEnv env(nx, ny, nz, r, 5.0);
+    env.randomise(rng, 0.02 + 0.01 * (trial % 8), 1.0);
+    // A few solid walls with gaps, so that paths bend round obstacles in open space.
+    std::uniform_int_distribution<int> wx(2, nx - 3), wy(0, ny - 1), wz(0, nz - 1);
+    for (int w = 0; w < trial % 4; ++w) {
+      const int x = wx(rng), gap_y = wy(rng), gap_z = wz(rng);
+      for (int y = 0; y < ny; ++y)
+        for (int z = 0; z < nz; ++z)
+          if (std::abs(y - gap_y) > 1 || std::abs(z - gap_z) > 1) env.set_occupied(x, y, z, true);
+    }
+    const Lattice lat(env, spec_for(r, 5.0, nz));
+    ShortestPathSearch sp(lat);
+    std::uniform_int_distribution<std::uint32_t> pick(0, lat.size() - 1);
+    for (int q = 0; q < 5; ++q) {
+      const auto s = pick(rng), g = pick(rng);
+      if (!lat.free(s) || !lat.free(g)) continue;
+      const double want = dijkstra(env, nx, ny, nz, int(s), int(g), r);
+      for (double w : {1.0, 0.0})
+        for (auto kind : {QueueKind::Bucket, QueueKind::BinaryHeap})
+          for (bool canonical : {true, false}) {
+            const auto p = sp.run(s, g, kind, SIZE_MAX, w, canonical);
+            ASSERT_EQ(p.found, std::isfinite(want)) << trial;
+            if (!p.found) continue;
+            ASSERT_NEAR(p.cost_m, want, 1e-9 * std::max(1.0, want)) << trial << " w " << w;
+            double len = 0;
+            for (std::size_t i = 0; i + 1 < p.nodes.size(); ++i) {
+              const auto a = lat.coords(p.nodes[i]), b = lat.coords(p.nodes[i + 1]);
+              const Eigen::Vector3i d = b - a;
+              ASSERT_TRUE(allowed(env, nx, ny, nz, a.x(), a.y(), a.z(), d.x(), d.y(), d.z()));
+              len += r * d.cast<double>().norm();
+            }
+            ASSERT_NEAR(len, want, 1e-9 * std::max(1.0, want));
+            (canonical ? generated_pruned : generated_full) += p.generated;
+            ++compared;
+          }
+    }
+  }
+  EXPECT_GT(compared, 600);
+  // The pruning is really on (these lattices are small, so much of them is next to a wall).
+  EXPECT_LT(double(generated_pruned), 0.9 * double(generated_full));
+
+  // In open space it examines far fewer successors, and still finds the octile distance.
+  GridEnv open(30, 30, 10, 1.0, 5.0);
+  const Lattice lat(open, spec_for(1.0, 5.0, 10));
+  ShortestPathSearch sp(lat);
+  const auto s = lat.index(1, 2, 1), g = lat.index(27, 20, 8);
+  const auto pruned = sp.run(s, g, QueueKind::Bucket, SIZE_MAX, 0.0, true);
+  const auto full = sp.run(s, g, QueueKind::Bucket, SIZE_MAX, 0.0, false);
+  // |d| = (26, 18, 7): 7 cube diagonals, 11 face diagonals, 8 straight moves.
+  const double octile = 7 * std::sqrt(3.0) + 11 * std::sqrt(2.0) + 8;
+  ASSERT_TRUE(pruned.found && full.found);
+  EXPECT_NEAR(pruned.cost_m, octile, 1e-9);
+  EXPECT_NEAR(full.cost_m, octile, 1e-9);
+  EXPECT_LT(double(pruned.generated), 0.5 * double(full.generated));
+}

@@ -4,6 +4,7 @@
 
 #include "helio/planning/lattice.hpp"
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -11,9 +12,9 @@ namespace helio::planning {
 
 /// Priority queue used by A*.
 enum class QueueKind {
-  Bucket,      ///< Buckets of f (width 1/16 cell), the current one a small heap: exact order.
-  Radix,       ///< Monotone radix heap on the bits of f.
-  BinaryHeap,  ///< std::priority_queue (the baseline).
+  Bucket,      ///< Buckets of f (width 1/4096 cell), the current one a heap: exact (f, g) order.
+  Radix,       ///< Monotone radix heap on the bits of f (order on f only: no pruning).
+  BinaryHeap,  ///< std::priority_queue on (f, g) (the baseline).
 };
 
 /// Result of a lattice search.
@@ -23,31 +24,53 @@ struct GridPath {
   std::vector<std::uint32_t> nodes;   ///< Start to goal, inclusive.
   double cost_m = 0;                  ///< Sum of move lengths, metres.
   std::size_t expanded = 0;           ///< Nodes closed.
+  std::size_t generated = 0;          ///< Successor moves examined (after pruning).
 };
 
 /// Reusable A* workspace over one lattice (arrays sized once; a generation counter avoids
-/// clearing them between searches). Not thread-safe; use one per thread.
+/// clearing them between searches, except once every 127 searches). Not thread-safe; use one
+/// per thread.
+///
+/// Canonical pruning (the diagonal-first canonical ordering of Sturtevant & Rabin 2016,
+/// "Canonical Orderings on Grids", IJCAI, taken to 26-connected 3D): at a node whose 26
+/// neighbours are all free, a successor move is generated only if it lies "within" one of the
+/// node's optimal incoming moves (its non-zero components a subset of that move's, same signs).
+/// Any other two-move step p -> u -> n inside the free cube is either longer than a path from
+/// p to n through the cube or equally long with a more diagonal first move, and repeatedly
+/// putting the more diagonal move first ends in a path of the same length that the pruned
+/// search generates. Near obstacles every successor is generated. That argument needs the
+/// node's full set of optimal incoming moves when it is expanded: equal lengths are detected
+/// exactly (move counts) and the queue pops in (f, g) order, so every optimal predecessor
+/// (smaller g, f no larger) is expanded first. Tested against Dijkstra without pruning.
 class ShortestPathSearch {
  public:
   explicit ShortestPathSearch(const Lattice& lattice);
 
   /// A* from s to g (both must be free, else not found). heuristic_weight = 0 gives Dijkstra.
+  /// `canonical` prunes successors in open space to the canonical ones (below); it applies
+  /// when heuristic_weight <= 1 and the queue is Bucket or BinaryHeap, and keeps the cost exact.
   GridPath run(std::uint32_t s, std::uint32_t g, QueueKind queue = QueueKind::Bucket,
-               std::size_t max_expansions = SIZE_MAX, double heuristic_weight = 1.0);
+               std::size_t max_expansions = SIZE_MAX, double heuristic_weight = 1.0,
+               bool canonical = true);
 
  private:
   template <class Queue>
   GridPath search(std::uint32_t s, std::uint32_t g, std::size_t max_expansions, double w,
                   Queue& queue);
 
-  struct NodeState {
-    double g;
-    std::uint32_t stamp;   // == gen_: g valid (open); == gen_ + 1: closed
-    std::uint32_t parent;
-  };
+  // Structure of arrays: the hot test for each of a node's 26 neighbours ("closed?") reads one
+  // byte, so the state of a whole neighbourhood stays in cache; g is read only for open nodes.
+  // g is kept as move counts (straight, face-diagonal, cube-diagonal): 1, sqrt 2 and sqrt 3
+  // are linearly independent over the rationals, so two paths are equally long exactly when
+  // their counts are equal, and the ties the canonical pruning depends on are exact.
+  using MoveCounts = std::array<std::uint32_t, 3>;
   const Lattice& lat_;
-  std::vector<NodeState> st_;
-  std::uint32_t gen_ = 0;
+  std::vector<MoveCounts> counts_;         // g (valid when open or closed)
+  std::vector<std::uint32_t> dirs_;        // bit m: move m is an optimal way in
+  std::vector<std::uint8_t> state_;        // 2*gen_: open, 2*gen_+1: closed, else unvisited
+  std::vector<std::uint8_t> parent_move_;  // one optimal way in, for the path
+  std::uint8_t gen_ = 0;                   // in [1, 127]; wraps with one clear of state_
+  bool prune_ = false;
 };
 
 /// Greedy line-of-sight shortcutting of a lattice path (path smoothing as in Botea, Mueller &
