@@ -3,27 +3,11 @@
 
 #include "helio/mapping/errors.hpp"
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-
 #include <cmath>
 #include <limits>
 
 namespace helio::avoidance {
 namespace {
-
-using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-using Point = Kernel::Point_3;
-using Vector = Kernel::Vector_3;
-using Ray = Kernel::Ray_3;
-using Segment = Kernel::Segment_3;
-using Triangle = Kernel::Triangle_3;
-using TriangleIterator = std::vector<Triangle>::const_iterator;
-using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleIterator>;
-using Traits = CGAL::AABB_traits<Kernel, Primitive>;
-using Tree = CGAL::AABB_tree<Traits>;
 
 /// Ray parameter where origin + s dir meets the plane z = ground_z, if in [0, max_s].
 std::optional<double> ground_hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -32,24 +16,6 @@ std::optional<double> ground_hit(const Eigen::Vector3d& o, const Eigen::Vector3d
   const double s = (ground_z - o.z()) / d.z();
   if (s > max_s) return std::nullopt;
   return s;
-}
-
-/// Moller-Trumbore ray / triangle parameter (the AABB tree found the triangle; this is
-/// only its distance).
-std::optional<double> ray_triangle(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                                   const Triangle& t) {
-  auto v = [&](int i) {
-    const Point& p = t.vertex(i);
-    return Eigen::Vector3d(p.x(), p.y(), p.z());
-  };
-  const Eigen::Vector3d a = v(0), e1 = v(1) - a, e2 = v(2) - a;
-  const Eigen::Vector3d pv = d.cross(e2);
-  const double det = e1.dot(pv);
-  if (std::abs(det) < 1e-14) return std::nullopt;
-  const Eigen::Vector3d tv = o - a;
-  const Eigen::Vector3d qv = tv.cross(e1);
-  const double s = e2.dot(qv) / det;
-  return s >= 0 ? std::optional<double>(s) : std::nullopt;
 }
 
 }  // namespace
@@ -67,46 +33,16 @@ std::optional<double> BoxCaster::cast(const Eigen::Vector3d& o, const Eigen::Vec
   return best;
 }
 
-struct MeshCaster::Impl {
-  std::vector<Triangle> triangles;
-  Tree tree;
-};
-
 MeshCaster::MeshCaster(const mapping::CityMesh& mesh, double ground_z)
-    : impl_(std::make_unique<Impl>()), ground_z_(ground_z) {
-  impl_->triangles.reserve(mesh.triangles.size());
-  for (const auto& tri : mesh.triangles) {
-    if (tri[0] >= mesh.vertices.size() || tri[1] >= mesh.vertices.size() ||
-        tri[2] >= mesh.vertices.size())
-      throw RangeError("MeshCaster: triangle vertex index out of range");
-    const auto& a = mesh.vertices[tri[0]];
-    const auto& b = mesh.vertices[tri[1]];
-    const auto& c = mesh.vertices[tri[2]];
-    Point pa(a.x(), a.y(), a.z()), pb(b.x(), b.y(), b.z()), pc(c.x(), c.y(), c.z());
-    if (CGAL::collinear(pa, pb, pc)) continue;
-    impl_->triangles.emplace_back(pa, pb, pc);
-  }
-  impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
-  impl_->tree.build();
-  if (!impl_->triangles.empty()) impl_->tree.accelerate_distance_queries();
-}
-
-MeshCaster::~MeshCaster() = default;
+    : mesh_(mesh), ground_z_(ground_z) {}
 
 std::optional<double> MeshCaster::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                        double max_s) const {
   std::optional<double> best = ground_hit(o, d, ground_z_, max_s);
-  if (impl_->triangles.empty()) return best;
   const double reach = best ? *best : max_s;
-  const Eigen::Vector3d e = o + reach * d;
-  // The segment test prunes the tree to the sensor's reach; most rays in open air stop here.
-  const Segment seg(Point(o.x(), o.y(), o.z()), Point(e.x(), e.y(), e.z()));
-  if (!impl_->tree.do_intersect(seg)) return best;
-  const auto id =
-      impl_->tree.first_intersected_primitive(Ray(seg.source(), Vector(d.x(), d.y(), d.z())));
-  if (!id) return best;
-  const auto s = ray_triangle(o, d, **id);
-  if (s && *s <= reach) return s;
+  if (!(reach > 0)) return best;  // on the ground plane already
+  const auto hit = mesh_.first_hit(o, d, reach);
+  if (hit) return hit->distance_m;
   return best;
 }
 

@@ -11,6 +11,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -22,6 +23,7 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Point = Kernel::Point_3;
 using Vector = Kernel::Vector_3;
 using Ray = Kernel::Ray_3;
+using Segment = Kernel::Segment_3;
 using Triangle = Kernel::Triangle_3;
 using TriangleIterator = std::vector<Triangle>::const_iterator;
 using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleIterator>;
@@ -88,6 +90,44 @@ std::optional<std::uint32_t> ExactShadow::first_blocker(const Eigen::Vector3d& p
   if (!hit) return std::nullopt;
   const auto index = static_cast<std::size_t>(*hit - impl_->triangles.cbegin());
   return impl_->building[index];
+}
+
+std::optional<RayHit> ExactShadow::first_hit(const Eigen::Vector3d& origin,
+                                             const Eigen::Vector3d& direction,
+                                             double max_distance_m) const {
+  if (!origin.allFinite()) throw RangeError("raycast: origin must be finite");
+  const double n = direction.norm();
+  if (!direction.allFinite() || !(n > 0))
+    throw RangeError("raycast: direction must be finite and non-zero");
+  if (!(max_distance_m > 0)) throw RangeError("raycast: max_distance_m must be > 0");
+  if (impl_->triangles.empty()) return std::nullopt;
+  const Eigen::Vector3d d = direction / n;
+  const Point o(origin.x(), origin.y(), origin.z());
+  if (std::isfinite(max_distance_m)) {
+    // A bounded ray (a sensor's reach) is tested as a segment first: most rays in open air
+    // stop at this cheap, exact predicate.
+    const Eigen::Vector3d e = origin + max_distance_m * d;
+    if (!impl_->tree.do_intersect(Segment(o, Point(e.x(), e.y(), e.z())))) return std::nullopt;
+  }
+  const auto hit = impl_->tree.first_intersection(Ray(o, Vector(d.x(), d.y(), d.z())));
+  if (!hit) return std::nullopt;
+  Eigen::Vector3d p;
+  if (const Point* q = boost::get<Point>(&hit->first)) {
+    p = Eigen::Vector3d(q->x(), q->y(), q->z());
+  } else if (const Segment* seg = boost::get<Segment>(&hit->first)) {
+    // The ray runs in the triangle's plane: the segment end nearer the source is the hit.
+    const Eigen::Vector3d a(seg->source().x(), seg->source().y(), seg->source().z());
+    const Eigen::Vector3d b(seg->target().x(), seg->target().y(), seg->target().z());
+    p = (a - origin).squaredNorm() <= (b - origin).squaredNorm() ? a : b;
+  } else {
+    return std::nullopt;
+  }
+  RayHit out;
+  out.distance_m = std::max(0.0, (p - origin).dot(d));
+  if (out.distance_m > max_distance_m) return std::nullopt;
+  out.point = p;
+  out.building = impl_->building[static_cast<std::size_t>(hit->second - impl_->triangles.cbegin())];
+  return out;
 }
 
 std::vector<std::uint8_t> ExactShadow::shaded_batch(const std::vector<Eigen::Vector3d>& points,

@@ -159,6 +159,82 @@ TEST(ExactShadow, AgreesWithSlabTestOnRandomBoxes) {
   }
 }
 
+/// Independent truth for first_hit: entry parameter of the ray o + t d (t >= 0) into a box,
+/// or infinity; `margin` as in ray_hits_box (distance of the decision from a tangent case).
+double slab_entry(const Vector3d& o, const Vector3d& d, const Vector3d& lo, const Vector3d& hi,
+                  double& margin) {
+  double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  margin = std::abs(t1 - t0);
+  return t0 <= t1 ? t0 : std::numeric_limits<double>::infinity();
+}
+
+TEST(ExactShadow, FirstHitIsTheNearestSlabEntry) {
+  std::mt19937_64 rng(777);
+  std::uniform_real_distribution<double> U(0, 1);
+  mapping::CityMesh mesh;
+  std::vector<std::pair<Vector3d, Vector3d>> boxes;
+  for (int b = 0; b < 10; ++b) {
+    const Vector3d lo(U(rng) * 80, U(rng) * 80, 0);
+    const Vector3d hi = lo + Vector3d(2 + U(rng) * 15, 2 + U(rng) * 15, 3 + U(rng) * 40);
+    boxes.emplace_back(lo, hi);
+    add_box(mesh, lo, hi, static_cast<std::uint32_t>(b));
+  }
+  const ExactShadow exact(mesh);
+  int hits = 0, checked = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Vector3d o(U(rng) * 120 - 20, U(rng) * 120 - 20, U(rng) * 50);
+    Vector3d d(U(rng) - 0.5, U(rng) - 0.5, U(rng) - 0.6);
+    d.normalize();
+    const double reach = i % 2 ? 40.0 : std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity(), second = best;
+    int which = -1;
+    bool clear = true, inside = false;
+    for (std::size_t b = 0; b < boxes.size(); ++b) {
+      const auto& [lo, hi] = boxes[b];
+      inside = inside || ((o.array() > lo.array()).all() && (o.array() < hi.array()).all());
+      double margin;
+      const double t = slab_entry(o, d, lo, hi, margin);
+      if (margin < 1e-6) clear = false;
+      if (t < best) {
+        second = best;
+        best = t;
+        which = int(b);
+      } else {
+        second = std::min(second, t);
+      }
+    }
+    // Skip origins inside a box, near-tangent rays, two boxes entered at about the same
+    // distance (the building would be ambiguous) and entries at about the reach.
+    if (inside || !clear || (std::isfinite(best) && second - best < 1e-6) ||
+        std::abs(best - reach) < 1e-6)
+      continue;
+    ++checked;
+    const auto hit = exact.first_hit(o, 3.0 * d, reach);  // any length of direction
+    if (!std::isfinite(best) || best > reach) {
+      EXPECT_FALSE(hit) << i;
+      continue;
+    }
+    ASSERT_TRUE(hit) << i << ": entry at " << best << " m";
+    ++hits;
+    EXPECT_NEAR(hit->distance_m, best, 1e-9 * (1 + best)) << i;
+    EXPECT_LT((hit->point - (o + best * d)).norm(), 1e-8 * (1 + best)) << i;
+    EXPECT_EQ(hit->building, std::uint32_t(which)) << i;
+  }
+  EXPECT_GT(checked, 2000);
+  EXPECT_GT(hits, 150);
+  const Vector3d nan(std::numeric_limits<double>::quiet_NaN(), 0, 0);
+  EXPECT_THROW(exact.first_hit(nan, Vector3d(1, 0, 0)), RangeError);
+  EXPECT_THROW(exact.first_hit(Vector3d(0, 0, 1), Vector3d::Zero()), RangeError);
+  EXPECT_THROW(exact.first_hit(Vector3d(0, 0, 1), Vector3d(1, 0, 0), 0.0), RangeError);
+  EXPECT_FALSE(ExactShadow(mapping::CityMesh{}).first_hit(Vector3d(0, 0, 1), Vector3d(1, 0, 0)));
+}
+
 TEST(ExactShadow, RejectsBadMeshes) {
   mapping::CityMesh mesh;
   mesh.vertices = {{0, 0, 0}, {1, 0, 0}};

@@ -7,6 +7,7 @@
 #include "helio/avoidance/obstacles.hpp"
 #include "helio/avoidance/params.hpp"
 #include "helio/mapping/city_model.hpp"
+#include "helio/shadow/exact_shadow.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -41,21 +42,17 @@ class BoxCaster final : public WorldCaster {
   double ground_z_;
 };
 
-/// A city mesh in a CGAL AABB tree (segment queries of length max_s, so the tree prunes to
-/// the sensor's reach) and a ground plane z = ground_z.
+/// A city mesh (shadow::ExactShadow's AABB tree: bounded rays are tested as segments of the
+/// sensor's reach first, so the tree prunes to it) and a ground plane z = ground_z.
 class MeshCaster final : public WorldCaster {
  public:
   /// Copies the triangles (degenerate ones skipped).
   MeshCaster(const mapping::CityMesh& mesh, double ground_z);
-  ~MeshCaster() override;
-  MeshCaster(const MeshCaster&) = delete;
-  MeshCaster& operator=(const MeshCaster&) = delete;
   std::optional<double> cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                              double max_s) const override;
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  shadow::ExactShadow mesh_;
   double ground_z_;
 };
 

@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -23,6 +24,13 @@ namespace helio::shadow {
 /// roof point is sunlit when nothing is above it and a wall point is sunlit when the wall
 /// faces the sun. The atlas uses the same offset so both agree at cell centres.
 inline constexpr double kShadowRayOffsetM = 1e-6;
+
+/// Where a ray first meets the city mesh.
+struct RayHit {
+  double distance_m = 0;                            ///< Along the unit direction, metres.
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  ///< Local ENU metres.
+  std::uint32_t building = 0;                       ///< CityMesh::triangle_building of the hit.
+};
 
 /// Exact shadow queries against a city mesh. Construction builds the AABB tree (O(n log n));
 /// all queries are const and safe to call from many threads at once.
@@ -50,6 +58,13 @@ class ExactShadow {
   /// (then the earth, not a building, blocks it).
   std::optional<std::uint32_t> first_blocker(const Eigen::Vector3d& p,
                                              const Eigen::Vector3d& sun_enu) const;
+  /// Nearest intersection of the ray origin + u * d / |d|, 0 <= u <= max_distance_m, with a
+  /// triangle (a ray starting on a surface hits it at distance 0): the server's `raycast` and
+  /// the simulated range sensor. Throws RangeError for a non-finite origin, a zero or
+  /// non-finite direction, or max_distance_m not > 0.
+  std::optional<RayHit> first_hit(
+      const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+      double max_distance_m = std::numeric_limits<double>::infinity()) const;
   /// shaded() for many points, in parallel (TBB); out[i] = 1 when points[i] is shaded.
   std::vector<std::uint8_t> shaded_batch(const std::vector<Eigen::Vector3d>& points,
                                          const Eigen::Vector3d& sun_enu) const;
