@@ -3,6 +3,7 @@
 #pragma once
 
 #include "helio/mapping/errors.hpp"
+#include "helio/planning/privacy.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -37,6 +38,21 @@ inline Eigen::AlignedBox3d box(const nlohmann::json& j, const std::string& where
   if ((hi.array() <= lo.array()).any())
     throw RangeError(where + ": field '" + field + "' has max <= min");
   return {lo, hi};
+}
+
+/// The `privacy` object of a scene or scenario: c1_m, c2_m and the region centres, validated.
+inline PrivacyModel privacy(const nlohmann::json& p, const std::string& where) {
+  if (!p.is_object()) throw InputError(where + ": field 'privacy' must be an object");
+  if (!p.contains("c1_m") || !p.contains("c2_m") || !p.contains("centers"))
+    throw InputError(where + ": field 'privacy' needs 'c1_m', 'c2_m' and 'centers'");
+  PrivacyModel pm;
+  pm.c1_m = number(p["c1_m"], where, "privacy.c1_m");
+  pm.c2_m = number(p["c2_m"], where, "privacy.c2_m");
+  if (!p["centers"].is_array()) throw InputError(where + ": field 'privacy.centers' must be an array");
+  for (std::size_t i = 0; i < p["centers"].size(); ++i)
+    pm.centers.push_back(vec3(p["centers"][i], where, "privacy.centers[" + std::to_string(i) + "]"));
+  pm.validate(where + " (privacy)");
+  return pm;
 }
 
 }  // namespace helio::planning::json_fields

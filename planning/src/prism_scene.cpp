@@ -161,19 +161,7 @@ Scenario parse_scenario(const std::string& text, const std::string& where) {
   s.goal = vec3(m["goal"], where, "mission.goal");
   if (m.contains("departure_unix_s"))
     s.departure_unix_s = number(m["departure_unix_s"], where, "mission.departure_unix_s");
-  if (j.contains("privacy")) {
-    const auto& p = j["privacy"];
-    PrivacyModel pm;
-    if (!p.contains("c1_m") || !p.contains("c2_m") || !p.contains("centers"))
-      throw InputError(where + ": field 'privacy' needs 'c1_m', 'c2_m' and 'centers'");
-    pm.c1_m = number(p["c1_m"], where, "privacy.c1_m");
-    pm.c2_m = number(p["c2_m"], where, "privacy.c2_m");
-    if (!p["centers"].is_array()) throw InputError(where + ": field 'privacy.centers' must be an array");
-    for (std::size_t i = 0; i < p["centers"].size(); ++i)
-      pm.centers.push_back(vec3(p["centers"][i], where, "privacy.centers[" + std::to_string(i) + "]"));
-    pm.validate(where + " (privacy)");
-    s.privacy = pm;
-  }
+  if (j.contains("privacy")) s.privacy = json_fields::privacy(j["privacy"], where);
   return s;
 }
 

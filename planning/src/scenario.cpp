@@ -289,18 +289,8 @@ MissionScenario parse_mission_scenario(const std::string& json_text, const std::
 
   if (j.contains("privacy")) {
     const auto& p = j["privacy"];
-    if (!p.is_object()) throw InputError(where + ": field 'privacy' must be an object");
-    check_keys(p, where, "privacy", {"c1_m", "c2_m", "centers"});
-    PrivacyModel pm;
-    if (!p.contains("c1_m") || !p.contains("c2_m") || !p.contains("centers"))
-      throw InputError(where + ": field 'privacy' needs 'c1_m', 'c2_m' and 'centers'");
-    pm.c1_m = number(p["c1_m"], where, "privacy.c1_m");
-    pm.c2_m = number(p["c2_m"], where, "privacy.c2_m");
-    if (!p["centers"].is_array()) throw InputError(where + ": field 'privacy.centers' must be an array");
-    for (std::size_t i = 0; i < p["centers"].size(); ++i)
-      pm.centers.push_back(vec3(p["centers"][i], where, "privacy.centers[" + std::to_string(i) + "]"));
-    pm.validate(where + " (privacy)");
-    r.privacy = pm;
+    if (p.is_object()) check_keys(p, where, "privacy", {"c1_m", "c2_m", "centers"});
+    r.privacy = json_fields::privacy(p, where);  // refuses a non-object
   }
   if (r.planner == "privacy_dp" && !r.privacy)
     throw RangeError(where + ": planner 'privacy_dp' needs field 'privacy'");
