@@ -95,11 +95,16 @@ int run(const ShadowVolumesOptions& o) {
   };
   const auto volumes = compute_shadow_volumes(bundle.mesh, sun, t, options, selected, ids, progress);
 
-  std::size_t ok = 0, empty = 0;
+  std::size_t ok = 0, empty = 0, cancelled = 0;
   std::vector<std::string> failed;
   for (const auto& v : volumes) {
     if (v.status == ShadowVolumeStatus::kEmpty) {
       ++empty;
+      continue;
+    }
+    if (v.status == ShadowVolumeStatus::kCancelled) {
+      // Never set by this command (no should_stop); counted apart so that it is not a failure.
+      ++cancelled;
       continue;
     }
     if (!v.usable()) {
@@ -129,7 +134,9 @@ int run(const ShadowVolumesOptions& o) {
   mapping::export_meshes(meshes, o.out);
   std::cout << "wrote " << o.out << ": " << ok << " shadow volumes at " << format_iso8601(t)
             << " (sun azimuth " << sun.azimuth_rad * kDeg << " deg, elevation " << elevation_deg
-            << " deg); " << empty << " empty, " << failed.size() << " failed";
+            << " deg); " << empty << " empty, ";
+  if (cancelled > 0) std::cout << cancelled << " cancelled, ";
+  std::cout << failed.size() << " failed";
   for (std::size_t i = 0; i < failed.size(); ++i) std::cout << (i ? "," : ": ") << failed[i];
   std::cout << "\n";
   return 0;

@@ -6,6 +6,7 @@
 //   B (+) [0,L](-s)  =  B  ∪  U_{n.s<0} (T (+) [0,L](-s)),
 // and the shadow volume is that union minus B. Connected patches of back faces are swept as one
 // polyhedron when that polyhedron is embedded (checked exactly); otherwise per triangle.
+
 #include "helio/shadow/shadow_volume.hpp"
 
 #include "helio/mapping/errors.hpp"
@@ -30,6 +31,7 @@
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/convert_nef_polyhedron_to_polygon_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
+#include <CGAL/exceptions.h>
 
 #include <algorithm>
 #include <cmath>
@@ -53,6 +55,16 @@ struct BuildingFailure {
   std::string why;
 };
 
+/// Thrown inside this file when options.should_stop asks to abandon the building; becomes
+/// kCancelled.
+struct Cancelled {};
+
+/// Polls the caller's stop request; called between the exact Boolean steps, each of which can
+/// take seconds on a large building, so a cancelled building returns within one step.
+void poll(const std::function<bool()>& should_stop) {
+  if (should_stop && should_stop()) throw Cancelled{};
+}
+
 /// A closed triangle mesh whose halfedge structure is consistent (no non-manifold vertex that
 /// add_face let through), embedded and bounding a volume. CGAL's orientation and corefinement
 /// functions take all of this as a precondition and do not check it in release builds: feeding
@@ -62,11 +74,12 @@ bool is_embedded_solid(const EMesh& mesh) {
          !PMP::does_self_intersect(mesh) && PMP::does_bound_a_volume(mesh);
 }
 
-EMesh union_all(std::vector<EMesh> parts, const char* what);
+EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop);
 
 /// The building's triangles as an exact, outward-oriented closed surface mesh. Open meshes get
 /// their holes filled (CDT in the hole's plane: for LoD2 that is the missing footprint).
-EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool& repaired) {
+EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool& repaired,
+                     const std::function<bool()>& should_stop) {
   std::vector<EK::Point_3> points;
   std::vector<std::vector<std::size_t>> polygons;
   std::map<std::uint32_t, std::size_t> index;
@@ -112,7 +125,9 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
   }
   if (PMP::does_self_intersect(solid)) {
     // LoD2 buildings are often several closed parts (wings, a tower) that overlap or interpenetrate:
-    // each part is a valid solid and the building is their union.
+    // each part is a valid solid and the building is their union. (A surface that intersects
+    // itself is not repaired: CGAL 5.5's experimental autorefinement was tried and crashed or
+    // dropped parts of buildings; docs/shadow_volumes.md.)
     std::vector<EMesh> parts;
     PMP::split_connected_components(solid, parts);
     if (parts.size() < 2) throw BuildingFailure{"self-intersecting building mesh"};
@@ -121,7 +136,8 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
         throw BuildingFailure{"self-intersecting building mesh (a part of it intersects itself)"};
       PMP::orient_to_bound_a_volume(part);
     }
-    solid = union_all(std::move(parts), "union of the building's overlapping parts is not manifold");
+    solid = union_all(std::move(parts), "union of the building's overlapping parts is not manifold",
+                      should_stop);
     repaired = true;
   }
   if (!PMP::does_bound_a_volume(solid)) throw BuildingFailure{"building mesh bounds no volume"};
@@ -183,7 +199,7 @@ void flatten_exact(EMesh& mesh) {
 /// Union of closed meshes, added one by one to a running result in the given (breadth-first,
 /// so mostly edge-adjacent) order. A piece whose union with the result would be non-manifold
 /// (it touches it only along an edge or at a vertex) is retried after the others.
-EMesh union_all(std::vector<EMesh> parts, const char* what) {
+EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop) {
   if (parts.empty()) return EMesh{};
   std::deque<EMesh> queue(std::make_move_iterator(parts.begin() + 1),
                           std::make_move_iterator(parts.end()));
@@ -192,6 +208,7 @@ EMesh union_all(std::vector<EMesh> parts, const char* what) {
   while (!queue.empty()) {
     EMesh piece = std::move(queue.front());
     queue.pop_front();
+    poll(should_stop);
     EMesh a = result, out;
     // Corefinement returns true for outputs with non-manifold vertices too; such a mesh would
     // violate the next operation's preconditions, so it counts as a failure here.
@@ -249,6 +266,7 @@ const char* to_string(ShadowVolumeStatus status) {
     case ShadowVolumeStatus::kEmpty: return "empty";
     case ShadowVolumeStatus::kSunBelowHorizon: return "sun below horizon";
     case ShadowVolumeStatus::kFailed: return "failed";
+    case ShadowVolumeStatus::kCancelled: return "cancelled";
   }
   return "?";
 }
@@ -267,18 +285,32 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
                          double ground) {
   ShadowVolume result;
   result.building = building;
+  const std::function<bool()>& should_stop = options.should_stop;
   const Eigen::Vector3d s = sun_in.normalized();
   result.sun_direction_enu = s;
   result.sun_elevation_rad = std::asin(std::clamp(s.z(), -1.0, 1.0));
   result.sun_azimuth_rad = std::atan2(s.x(), s.y());
   if (result.sun_azimuth_rad < 0) result.sun_azimuth_rad += 2 * M_PI;
   result.ground_z_m = ground;
-  if (s.z() <= 0) {
-    result.status = ShadowVolumeStatus::kSunBelowHorizon;
-    return result;
-  }
+  // Nothing of a half-built volume is returned.
+  auto abandon = [&result](ShadowVolumeStatus status, std::string why) {
+    ShadowVolume blank;
+    blank.building = result.building;
+    blank.sun_azimuth_rad = result.sun_azimuth_rad;
+    blank.sun_elevation_rad = result.sun_elevation_rad;
+    blank.sun_direction_enu = result.sun_direction_enu;
+    blank.ground_z_m = result.ground_z_m;
+    result = std::move(blank);
+    result.status = status;
+    result.problem = std::move(why);
+  };
   try {
-    EMesh solid = building_solid(mesh, building, result.building_repaired);
+    poll(should_stop);
+    if (s.z() <= 0) {
+      result.status = ShadowVolumeStatus::kSunBelowHorizon;
+      return result;
+    }
+    EMesh solid = building_solid(mesh, building, result.building_repaired, should_stop);
 
     // Untruncated: long enough for the highest point's shadow to pass below the ground.
     double zmax = -std::numeric_limits<double>::infinity();
@@ -308,6 +340,7 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
     std::vector<bool> seen(face_slots, false);
     for (EFace f0 : solid.faces()) {
       if (!back[f0.idx()] || seen[f0.idx()]) continue;
+      poll(should_stop);  // each patch costs an exact self-intersection test
       std::vector<EFace> patch;
       std::deque<EFace> queue{f0};
       seen[f0.idx()] = true;
@@ -355,7 +388,7 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       result.status = ShadowVolumeStatus::kEmpty;
       return result;
     }
-    EMesh shadow = union_all(std::move(sweeps), "union of swept prisms is not manifold");
+    EMesh shadow = union_all(std::move(sweeps), "union of swept prisms is not manifold", should_stop);
     // Keep z >= ground: intersect with a box whose bottom is the ground plane and whose other
     // sides lie 1 m beyond everything (so they cut nothing).
     EMesh half_space;
@@ -380,12 +413,15 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
     for (int order = 0; order < 2 && !done; ++order) {
       EMesh a = shadow, b = solid, c = half_space, tmp;
       difference = EMesh();  // a failed attempt may leave a partial output behind
+      poll(should_stop);
       if (order == 0) {
-        done = PMP::corefine_and_compute_difference(a, b, tmp) && CGAL::is_valid_polygon_mesh(tmp) &&
-               PMP::corefine_and_compute_intersection(tmp, c, difference);
+        done = PMP::corefine_and_compute_difference(a, b, tmp) && CGAL::is_valid_polygon_mesh(tmp);
+        if (done) poll(should_stop);
+        done = done && PMP::corefine_and_compute_intersection(tmp, c, difference);
       } else {
-        done = PMP::corefine_and_compute_intersection(a, c, tmp) && CGAL::is_valid_polygon_mesh(tmp) &&
-               PMP::corefine_and_compute_difference(tmp, b, difference);
+        done = PMP::corefine_and_compute_intersection(a, c, tmp) && CGAL::is_valid_polygon_mesh(tmp);
+        if (done) poll(should_stop);
+        done = done && PMP::corefine_and_compute_difference(tmp, b, difference);
       }
       done = done && CGAL::is_valid_polygon_mesh(difference);
     }
@@ -395,6 +431,7 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       // Nef polyhedra represent any polyhedral set; the boundary comes back as a soup whose
       // non-manifold vertices and edges orient_polygon_soup duplicates, so the mesh is closed
       // and valid as a halfedge structure, touching itself where the volume does.
+      poll(should_stop);
       using Nef = CGAL::Nef_polyhedron_3<EK>;
       Nef nef = ((Nef(shadow) - Nef(solid)) * Nef(half_space)).regularization();
       std::vector<EK::Point_3> points;
@@ -457,6 +494,15 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
     result.problem = failure.why;
     result.vertices.clear();
     result.triangles.clear();
+  } catch (const CGAL::Failure_exception& e) {
+    // A CGAL check that stays on in release builds (CGAL_error_msg and the like): the
+    // building's geometry is one that CGAL cannot handle, not a bug of the caller.
+    const std::string file = e.filename();
+    abandon(ShadowVolumeStatus::kFailed,
+            "CGAL check failed: " + e.expression() + " (" + file.substr(file.find_last_of('/') + 1) +
+                ":" + std::to_string(e.line_number()) + ")");
+  } catch (const Cancelled&) {
+    abandon(ShadowVolumeStatus::kCancelled, "cancelled");
   }
   return result;
 }
@@ -498,8 +544,15 @@ std::vector<ShadowVolume> compute_shadow_volumes(const mapping::CityMesh& mesh,
   }
   std::vector<ShadowVolume> out;
   out.reserve(list.size());
+  // Once one building is cancelled the rest are too, without work: their construction polls
+  // this always-true request first.
+  ShadowVolumeOptions stopped = options;
+  stopped.should_stop = [] { return true; };
+  bool cancelled = false;
   for (std::size_t i = 0; i < list.size(); ++i) {
-    ShadowVolume v = compute_shadow_volume(mesh, list[i], sun.direction_enu, options);
+    ShadowVolume v = compute_shadow_volume(mesh, list[i], sun.direction_enu,
+                                           cancelled ? stopped : options);
+    cancelled = cancelled || v.status == ShadowVolumeStatus::kCancelled;
     v.time = time;
     v.sun_azimuth_rad = sun.azimuth_rad;
     if (list[i] < ids.size()) {

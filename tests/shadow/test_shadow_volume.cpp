@@ -383,3 +383,106 @@ TEST(ShadowVolume, DISABLED_RoundedMeshOfThinSliversStaysValid) {
 }
 
 }  // namespace
+
+namespace {
+
+using helio::shadow::compute_shadow_volume;
+
+// should_stop is polled between the exact Boolean steps. Counting the polls of a full run with
+// a request that never stops gives P; a request that turns true at poll n + 1 <= P must abandon
+// the building right there (exactly n + 1 calls: nothing runs after the first true).
+TEST(ShadowVolume, ShouldStopCancelsBetweenBooleanSteps) {
+  CityMesh mesh;
+  add_prism(mesh, 0, kU, kUTris, 10);
+  const Eigen::Vector3d sun(2, 0, 1);  // hand volume 2750 m^3 (UShapeNonConvexHandVolumes)
+  int polls = 0;
+  ShadowVolumeOptions counting;
+  counting.should_stop = [&] {
+    ++polls;
+    return false;
+  };
+  const ShadowVolume full = compute_shadow_volume(mesh, 0, sun, counting);
+  expect_valid(full);
+  EXPECT_NEAR(full.volume_m3, 2750.0, 1e-6);
+  ASSERT_GE(polls, 4) << "the construction polls between its Boolean steps";
+  // An empty should_stop gives the same volume, vertex for vertex.
+  const ShadowVolume plain = compute_shadow_volume(mesh, 0, sun);
+  expect_valid(plain);
+  EXPECT_EQ(plain.vertices, full.vertices);
+  EXPECT_EQ(plain.triangles, full.triangles);
+  EXPECT_EQ(plain.volume_m3, full.volume_m3);
+
+  for (int n : {0, 1, polls / 2, polls - 1}) {
+    SCOPED_TRACE("stop at poll " + std::to_string(n + 1) + " of " + std::to_string(polls));
+    int calls = 0;
+    ShadowVolumeOptions options;
+    options.should_stop = [&] { return ++calls > n; };
+    const ShadowVolume v = compute_shadow_volume(mesh, 0, sun, options);
+    EXPECT_EQ(v.status, ShadowVolumeStatus::kCancelled);
+    EXPECT_STREQ(helio::shadow::to_string(v.status), "cancelled");
+    EXPECT_EQ(v.problem, "cancelled");
+    EXPECT_EQ(calls, n + 1);
+    EXPECT_TRUE(v.vertices.empty());
+    EXPECT_TRUE(v.triangles.empty());
+    EXPECT_EQ(v.volume_m3, 0.0);
+    EXPECT_FALSE(v.valid());
+    EXPECT_FALSE(v.usable());
+    EXPECT_EQ(v.building, 0u);
+  }
+  // Turning true only after the last poll changes nothing.
+  int calls = 0;
+  ShadowVolumeOptions late;
+  late.should_stop = [&] { return ++calls > polls; };
+  const ShadowVolume v = compute_shadow_volume(mesh, 0, sun, late);
+  expect_valid(v);
+  EXPECT_EQ(v.volume_m3, full.volume_m3);
+  EXPECT_EQ(calls, polls);
+}
+
+// In a batch, once a building is cancelled the remaining ones are cancelled too, without work:
+// the caller's should_stop is not called again.
+TEST(ShadowVolume, BatchStaysCancelledAfterTheFirstCancel) {
+  CityMesh mesh;
+  add_prism(mesh, 0, kSquare, kSquareTris, 20);
+  Polygon2 shifted = kSquare, far = kSquare;
+  for (auto& p : shifted) p[0] += 40;
+  for (auto& p : far) p[0] += 80;
+  add_prism(mesh, 1, shifted, kSquareTris, 20);
+  add_prism(mesh, 2, far, kSquareTris, 20);
+  helio::shadow::SunPosition sun;
+  sun.direction_enu = Eigen::Vector3d(0, -1, 1).normalized();
+  sun.azimuth_rad = M_PI;
+  int first = 0;  // polls that building 0 alone needs
+  ShadowVolumeOptions counting;
+  counting.should_stop = [&] {
+    ++first;
+    return false;
+  };
+  ASSERT_EQ(compute_shadow_volume(mesh, 0, sun.direction_enu, counting).status,
+            ShadowVolumeStatus::kOk);
+  int calls = 0;
+  ShadowVolumeOptions options;
+  options.should_stop = [&] { return ++calls > first; };  // true at building 1's first poll
+  std::size_t reported = 0;
+  const auto out = helio::shadow::compute_shadow_volumes(
+      mesh, sun, helio::shadow::UtcTime{1.7e9}, options, {}, {"a", "b", "c"},
+      [&](std::size_t done, std::size_t total) {
+        EXPECT_EQ(total, 3u);
+        reported = done;
+      });
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_EQ(out[0].status, ShadowVolumeStatus::kOk);
+  EXPECT_NEAR(out[0].volume_m3, 2000.0, 1e-6);  // BoxSunDueSouth45DegreesIsTheHandPrism
+  for (std::size_t i : {1u, 2u}) {
+    EXPECT_EQ(out[i].status, ShadowVolumeStatus::kCancelled) << i;
+    EXPECT_EQ(out[i].problem, "cancelled") << i;
+    EXPECT_EQ(out[i].building, i);
+    EXPECT_EQ(out[i].building_id, i == 1 ? "b" : "c");
+    EXPECT_EQ(out[i].time.unix_s, 1.7e9);
+    EXPECT_TRUE(out[i].triangles.empty());
+  }
+  EXPECT_EQ(calls, first + 1);
+  EXPECT_EQ(reported, 3u);
+}
+
+}  // namespace

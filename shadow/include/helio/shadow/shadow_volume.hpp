@@ -36,6 +36,9 @@ struct ShadowVolumeOptions {
   /// Maximum shadow length along the ray, metres (> 0). Infinity: untruncated, every shadow
   /// runs down to the ground (finite for a sun above the horizon).
   double max_length_m = std::numeric_limits<double>::infinity();
+  /// Polled between the construction's exact Boolean steps; when it returns true the building
+  /// is abandoned and reported kCancelled (a server's per-request time limit). Empty: never.
+  std::function<bool()> should_stop;
 };
 
 /// Outcome of one building's construction.
@@ -44,9 +47,10 @@ enum class ShadowVolumeStatus {
   kEmpty,            ///< Nothing to shade above the ground (e.g. building entirely below it).
   kSunBelowHorizon,  ///< Sun at or below the horizon: everything is shaded, no volume built.
   kFailed,           ///< The building's mesh could not be made a solid, or a Boolean failed.
+  kCancelled,        ///< options.should_stop returned true before the volume was finished.
 };
 
-/// Printable name of a status ("ok", "empty", "sun below horizon", "failed").
+/// Printable name of a status ("ok", "empty", "sun below horizon", "failed", "cancelled").
 const char* to_string(ShadowVolumeStatus status);
 
 /// One building's shadow volume at one sun position.
@@ -60,7 +64,7 @@ struct ShadowVolume {
   double ground_z_m = 0;                       ///< Ground plane actually used, local metres.
   double sweep_length_m = 0;                   ///< Sweep length L actually used, metres.
   ShadowVolumeStatus status = ShadowVolumeStatus::kEmpty;
-  std::string problem;  ///< Why kFailed (empty otherwise); names the building.
+  std::string problem;  ///< Why kFailed (names the building); "cancelled" for kCancelled.
   /// The building mesh was repaired first: open holes filled, or overlapping closed parts unioned.
   bool building_repaired = false;
 
