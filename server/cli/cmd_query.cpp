@@ -11,6 +11,7 @@
 
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -146,7 +147,10 @@ int run_query(const QueryOptions& o) {
     CityOptions co;
     co.atlas = o.atlas;
     const ServedCity city = open_city(bundle, co);
-    const Dispatcher dispatcher(*city.env, city.info, Limits{}, {}, city.services());
+    // In-process, one request and nobody else to serve: no per-request time limit.
+    Limits limits;
+    limits.max_request_time_s = std::numeric_limits<double>::infinity();
+    const Dispatcher dispatcher(*city.env, city.info, limits, {}, city.services());
     Dispatcher::Session session;
     const json request = {{"id", 1}, {"method", method}, {"params", params}};
     const json reply = json::parse(dispatcher.handle(request.dump(), session).reply);

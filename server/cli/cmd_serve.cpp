@@ -5,6 +5,8 @@
 #include "helio/server/city.hpp"
 #include "helio/server/server.hpp"
 
+#include <atomic>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -21,6 +23,8 @@ struct ServeOptions {
   std::string socket;
   std::string token_file;
   unsigned threads = 0;
+  unsigned workers = 0;
+  double drain_timeout_s = 10.0;
   helio::server::Limits limits;
   double clearance_max_m = 20.0;
   bool exact = false;
@@ -64,6 +68,8 @@ int run_serve(const ServeOptions& o) {
   ServerOptions so;
   so.limits = o.limits;
   so.threads = o.threads;
+  so.workers = o.workers;
+  so.drain_timeout_s = o.drain_timeout_s;
   if (!o.token_file.empty()) so.token = read_token(o.token_file);
   CityOptions co;
   co.atlas = o.atlas;
@@ -90,16 +96,25 @@ int run_serve(const ServeOptions& o) {
   // clearance request does not wait that long. Queries meanwhile are answered; clearance
   // ones wait for it (std::call_once in LocalEnvironment).
   std::thread warm;
+  std::atomic<bool> warm_done{false};
   if (!o.no_warm)
-    warm = std::thread([&city] {
+    warm = std::thread([&city, &warm_done] {
       try {
         (void)city.env->clearance(city.env->bounds().center());
         std::cerr << "helio serve: clearance map ready\n";
       } catch (const std::exception& e) {
         std::cerr << "helio serve: clearance map failed: " << e.what() << "\n";
       }
+      warm_done = true;
     });
-  server.wait();
+  const bool workers_done = server.wait();
+  if (!workers_done || (warm.joinable() && !warm_done)) {
+    // A slow request inside one long exact Boolean step (which cannot be interrupted), or
+    // the clearance map still building: nothing is written by the server, so end the
+    // process now rather than outwait the computation.
+    std::cerr << "helio serve: stopped (abandoning work still running)" << std::endl;
+    std::_Exit(0);
+  }
   if (warm.joinable()) warm.join();
   std::cerr << "helio serve: stopped\n";
   return 0;
@@ -120,6 +135,23 @@ const helio::cli::RegisterCommand kRegisterServe{[](CLI::App& app) -> std::funct
   sub->add_option("--token-file", o->token_file,
                   "File whose first line is the token clients must send in hello (>= 16 chars)");
   sub->add_option("--threads", o->threads, "I/O threads (default: number of cores)");
+  sub->add_option("--workers", o->workers,
+                  "Worker threads for slow requests (plan, shadow_volume, solar_power with poses), "
+                  "which never run on "
+                  "the I/O threads (default: number of cores)");
+  sub->add_option("--max-queued-jobs", o->limits.max_queued_jobs,
+                  "Most slow requests waiting for a worker (default 64); more get a busy error "
+                  "(-32004) at once");
+  sub->add_option("--request-time-limit", o->limits.max_request_time_s,
+                  "Time limit of a slow request (plan, shadow_volume, solar_power with poses) "
+                  "from its arrival to its "
+                  "reply, seconds (default 10); past it the client gets error -32003 and the "
+                  "work is cancelled")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--drain-timeout", o->drain_timeout_s,
+                  "On SIGTERM/SIGINT, cut connections still busy after this long and cancel "
+                  "their slow requests, seconds (default 10)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--max-request-bytes", o->limits.max_request_bytes,
                   "Largest request line, bytes (default 1048576); larger closes the connection");
   sub->add_option("--max-batch", o->limits.max_batch_points,

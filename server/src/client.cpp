@@ -9,8 +9,10 @@
 #include <sys/socket.h>
 #include <sys/time.h>
 
+#include <charconv>
 #include <cmath>
 #include <limits>
+#include <string_view>
 
 namespace helio::server {
 
@@ -131,7 +133,10 @@ json RemoteEnvironment::call(const std::string& method, const json& params) cons
   std::lock_guard lock(mutex_);
   const long long id = impl_->next_id++;
   impl_->write_all(json{{"jsonrpc", "2.0"}, {"id", id}, {"method", method}, {"params", params}}.dump() + "\n");
-  const std::string line = impl_->read_line();
+  return result_of(impl_->read_line(), method, id);
+}
+
+json RemoteEnvironment::result_of(const std::string& line, const std::string& method, long long id) const {
   json reply = json::parse(line, nullptr, false);
   if (reply.is_discarded() || !reply.is_object())
     throw RemoteError(0, "helio server: reply is not a JSON object");
@@ -171,32 +176,116 @@ shadow::SunPosition RemoteEnvironment::sun(shadow::UtcTime t) const {
   return s;
 }
 
-std::vector<json> RemoteEnvironment::batch_call(const std::string& method, const char* key,
-                                                const std::vector<Eigen::Vector3d>& points,
-                                                const json& extra) const {
-  std::vector<json> out;
+namespace {
+
+/// Shortest text that reads back to the same double (std::to_chars, as nlohmann's dump
+/// does); JSON has no non-finite numbers: null, as nlohmann writes them (the server refuses it).
+void append_number(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+/// Reads the plain reply `{"id":ID,"jsonrpc":"2.0","result":{"KEY":[v,...]}}` (the shape
+/// both server paths write) with exactly n values, appending them to `out`; false, with
+/// `out` as it was, for anything else. Values: true / false (boolean) or a number / null
+/// (NaN), read with std::from_chars, which rounds correctly as nlohmann's strtod does.
+bool parse_plain_batch(std::string_view line, long long id, std::string_view key, bool boolean,
+                       std::size_t n, std::vector<double>& out) {
+  const std::size_t before = out.size();
+  auto fail = [&] {
+    out.resize(before);
+    return false;
+  };
+  auto eat = [&](std::string_view token) {
+    if (line.substr(0, token.size()) != token) return false;
+    line.remove_prefix(token.size());
+    return true;
+  };
+  char idbuf[24];
+  const auto idr = std::to_chars(idbuf, idbuf + sizeof idbuf, id);
+  if (!eat("{\"id\":") || !eat(std::string_view(idbuf, static_cast<std::size_t>(idr.ptr - idbuf))) ||
+      !eat(",\"jsonrpc\":\"2.0\",\"result\":{\"") || !eat(key) || !eat("\":["))
+    return false;
+  out.reserve(before + n);
+  if (!eat("]")) {
+    for (;;) {
+      if (boolean) {
+        if (eat("true")) out.push_back(1.0);
+        else if (eat("false")) out.push_back(0.0);
+        else return fail();
+      } else if (eat("null")) {
+        out.push_back(std::numeric_limits<double>::quiet_NaN());
+      } else {
+        double v = 0;
+        const auto r = std::from_chars(line.data(), line.data() + line.size(), v);
+        if (r.ec != std::errc() || r.ptr == line.data()) return fail();
+        line.remove_prefix(static_cast<std::size_t>(r.ptr - line.data()));
+        out.push_back(v);
+      }
+      if (eat("]")) break;
+      if (!eat(",")) return fail();
+    }
+  }
+  if (line != "}}" || out.size() - before != n) return fail();
+  return true;
+}
+
+}  // namespace
+
+std::vector<double> RemoteEnvironment::batch_values(const std::string& method, const char* key,
+                                                    bool boolean,
+                                                    const std::vector<Eigen::Vector3d>& points,
+                                                    const std::string& extra) const {
+  std::vector<double> out;
   out.reserve(points.size());
   // Chunks respect both server limits: points per request and bytes per request line.
   const std::size_t byte_budget = max_request_bytes_ > 8192 ? max_request_bytes_ - 4096 : max_request_bytes_ / 2;
+  std::string request, one;
   std::size_t begin = 0;
   while (begin < points.size()) {
-    json params = extra;
-    json arr = json::array();
-    std::size_t bytes = params.dump().size() + 64, end = begin;
+    std::lock_guard lock(mutex_);
+    const long long id = impl_->next_id++;
+    request.clear();
+    request += "{\"jsonrpc\":\"2.0\",\"id\":";
+    request += std::to_string(id);
+    request += ",\"method\":\"";
+    request += method;
+    request += "\",\"params\":{";
+    request += extra;
+    request += "\"points\":[";
+    std::size_t end = begin;
     while (end < points.size() && end - begin < max_batch_) {
-      json p = vec3(points[end]);
-      const std::size_t b = p.dump().size() + 1;
-      if (end > begin && bytes + b > byte_budget) break;
-      bytes += b;
-      arr.push_back(std::move(p));
+      one.clear();
+      if (end > begin) one += ',';
+      one += '[';
+      append_number(one, points[end].x());
+      one += ',';
+      append_number(one, points[end].y());
+      one += ',';
+      append_number(one, points[end].z());
+      one += ']';
+      if (end > begin && request.size() + one.size() + 4 > byte_budget) break;
+      request += one;
       ++end;
     }
-    params["points"] = std::move(arr);
-    json r = call(method, params);
-    json& values = r.at(key);
+    request += "]}}\n";
+    impl_->write_all(request);
+    const std::string line = impl_->read_line();
+    if (parse_plain_batch(line, id, key, boolean, end - begin, out)) {
+      begin = end;
+      continue;
+    }
+    // An error, or a shape the direct reader does not know: the general reader decides.
+    json r = result_of(line, method, id);
+    const json& values = r.at(key);
     if (!values.is_array() || values.size() != end - begin)
       throw RemoteError(0, "helio server: " + method + " batch reply has the wrong size");
-    for (auto& v : values) out.push_back(std::move(v));
+    for (const auto& v : values) out.push_back(boolean ? (v.get<bool>() ? 1.0 : 0.0) : as_double(v));
     begin = end;
   }
   return out;
@@ -204,25 +293,18 @@ std::vector<json> RemoteEnvironment::batch_call(const std::string& method, const
 
 std::vector<bool> RemoteEnvironment::sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                                   shadow::UtcTime t) const {
-  std::vector<bool> out;
-  out.reserve(points.size());
-  for (const auto& v : batch_call("sunlit", "sunlit", points, {{"time", time_to_json(t)}}))
-    out.push_back(v.get<bool>());
-  return out;
+  const std::vector<double> v =
+      batch_values("sunlit", "sunlit", true, points, "\"time\":" + time_to_json(t).dump() + ",");
+  return std::vector<bool>(v.begin(), v.end());
 }
 
 std::vector<bool> RemoteEnvironment::occupied_batch(const std::vector<Eigen::Vector3d>& points) const {
-  std::vector<bool> out;
-  out.reserve(points.size());
-  for (const auto& v : batch_call("occupied", "occupied", points, json::object())) out.push_back(v.get<bool>());
-  return out;
+  const std::vector<double> v = batch_values("occupied", "occupied", true, points, "");
+  return std::vector<bool>(v.begin(), v.end());
 }
 
 std::vector<double> RemoteEnvironment::clearance_batch(const std::vector<Eigen::Vector3d>& points) const {
-  std::vector<double> out;
-  out.reserve(points.size());
-  for (const auto& v : batch_call("clearance", "clearance_m", points, json::object())) out.push_back(as_double(v));
-  return out;
+  return batch_values("clearance", "clearance_m", false, points, "");
 }
 
 }  // namespace helio::server

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <algorithm>
 #include <initializer_list>
@@ -24,6 +25,14 @@
 #include <vector>
 
 namespace helio::server {
+
+/// The parsed request, kept until a worker runs it.
+struct SlowCall {
+  nlohmann::json id;
+  std::string method;
+  nlohmann::json params;
+};
+
 namespace {
 
 using nlohmann::json;
@@ -173,7 +182,9 @@ json limits_json(const Limits& l) {
   return {{"max_request_bytes", l.max_request_bytes},
           {"max_batch_points", l.max_batch_points},
           {"max_connections", l.max_connections},
-          {"idle_timeout_s", l.idle_timeout_s}};
+          {"idle_timeout_s", l.idle_timeout_s},
+          {"max_request_time_s", number(l.max_request_time_s)},  // null: no limit
+          {"max_queued_jobs", l.max_queued_jobs}};
 }
 
 const char* const kMethods[] = {"hello",  "info",    "sun",           "occupied", "clearance",
@@ -209,8 +220,14 @@ json raycast_result(const Raycaster& rc, const mapping::CityBundle& city, const 
           {"building_id", id}};
 }
 
+/// The time-limit error of a slow request; `message` names the method and the limit.
+[[noreturn]] void time_limit(std::string message) {
+  throw RequestError{error_code::kTimeLimit, std::move(message)};
+}
+
 json shadow_volume_result(const shadow::Environment& env, const mapping::CityBundle& city,
-                          const json& params) {
+                          const json& params, const RequestBudget& budget,
+                          const std::string& limit_message) {
   check_keys(params, {"building", "building_id", "time", "max_length_m", "ground_z_m"});
   const bool by_index = params.contains("building"), by_id = params.contains("building_id");
   if (by_index == by_id) invalid("params: give exactly one of \"building\" (index) and \"building_id\"");
@@ -234,12 +251,16 @@ json shadow_volume_result(const shadow::Environment& env, const mapping::CityBun
   shadow::ShadowVolumeOptions o;
   o.max_length_m = optional_positive(params, "max_length_m", o.max_length_m);
   if (params.contains("ground_z_m")) o.ground_z_m = finite_number(params["ground_z_m"], "params.ground_z_m");
+  // Polled by the construction between its exact Boolean steps (a complex building takes
+  // seconds); a cancelled building comes back kCancelled.
+  o.should_stop = [&budget] { return budget.expired(); };
   const shadow::SunPosition sun = env.sun(t);
   std::vector<std::string> ids(city.buildings.size());
   for (std::size_t i = 0; i < ids.size(); ++i) ids[i] = city.buildings[i].id;
   auto volumes = shadow::compute_shadow_volumes(city.mesh, sun, t, o, {b}, ids);
   if (volumes.size() != 1) throw RequestError{error_code::kInternalError, "shadow volume: no result"};
   const shadow::ShadowVolume& v = volumes.front();
+  if (v.status == shadow::ShadowVolumeStatus::kCancelled || budget.expired()) time_limit(limit_message);
   const std::string who = "building " + std::to_string(b) + (v.building_id.empty() ? "" : " (" + v.building_id + ")");
   if (v.status == shadow::ShadowVolumeStatus::kSunBelowHorizon)
     unavailable("shadow_volume: " + who + ": the sun is below the horizon at " + shadow::format_iso8601(t));
@@ -271,7 +292,7 @@ json shadow_volume_result(const shadow::Environment& env, const mapping::CityBun
 /// served environment, so "city", "bounds", "prisms", "sun" and "solar" are refused (clients
 /// must not name files). The scenario reader does the validation.
 json plan_result(const shadow::Environment& env, const CityServices& services, const Limits& limits,
-                 const json& params) {
+                 const json& params, const RequestBudget& budget, const std::string& limit_message) {
   for (const char* k : {"city", "bounds", "prisms", "sun", "solar"})
     if (params.contains(k)) invalid(std::string("params.") + k + ": the world is the served one; not allowed in plan");
   json scenario = params;
@@ -291,8 +312,17 @@ json plan_result(const shadow::Environment& env, const CityServices& services, c
     invalid("params.planning.resolution_m: " + std::to_string(req.resolution_m) + " m gives about " +
             std::to_string(nodes) + " lattice nodes, more than the server's limit " +
             std::to_string(limits.max_plan_nodes));
-  req.limits.max_planning_time_s = std::min(req.limits.max_planning_time_s, limits.max_plan_time_s);
+  // The search stops at the smallest of the client's limit, --max-plan-time and what is left
+  // of the request's time (the planners poll their wall clock). When the request's time is
+  // what stopped it, the reply is the time-limit error, not a "time out" plan.
+  const double remaining = budget.remaining_s();
+  if (!(remaining > 0)) time_limit(limit_message);
+  const double own = std::min(req.limits.max_planning_time_s, limits.max_plan_time_s);
+  const bool budget_binds = remaining < own;
+  req.limits.max_planning_time_s = std::min(own, remaining);
   const planning::PlanResult r = planning::plan(env, req);
+  if (budget.expired() || (budget_binds && r.status == planning::PlanStatus::TimeOut))
+    time_limit(limit_message);
   return json::parse(planning::summary_json(r, sc.name, req.departure));
 }
 
@@ -329,63 +359,152 @@ std::string Dispatcher::too_many_connections_reply() {
   return error_reply(nullptr, error_code::kLimitExceeded, "too many connections");
 }
 
+bool is_slow_method(std::string_view method) { return method == "plan" || method == "shadow_volume"; }
+
+double RequestBudget::remaining_s() const {
+  if (deadline == std::chrono::steady_clock::time_point::max())
+    return std::numeric_limits<double>::infinity();
+  return std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+}
+
+RequestBudget RequestBudget::from_now(double limit_s, const std::atomic<bool>* cancelled) {
+  RequestBudget b;
+  b.cancelled = cancelled;
+  // Beyond ~30 years the clock arithmetic could overflow; that is no limit anyway.
+  if (limit_s < 1e9)
+    b.deadline = std::chrono::steady_clock::now() +
+                 std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                     std::chrono::duration<double>(std::max(limit_s, 0.0)));
+  return b;
+}
+
 Dispatcher::Outcome Dispatcher::handle(std::string_view line, Session& session) const {
+  Prepared p = prepare(line, session);
+  if (!p.slow) return std::move(p.outcome);
+  return run(*p.slow, RequestBudget::from_now(limits_.max_request_time_s));
+}
+
+Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& session) const {
+  Prepared p = prepare_general(line, session);
+  if (!p.slow) return std::move(p.outcome);
+  return run(*p.slow, RequestBudget::from_now(limits_.max_request_time_s));
+}
+
+Dispatcher::Prepared Dispatcher::prepare(std::string_view line, Session& session) const {
   // The fast path accepts nesting depth 4 at most and never answers with an error.
   if (line.size() <= limits_.max_request_bytes && limits_.max_json_depth >= 4 &&
       (token_.empty() || session.authenticated)) {
     try {
       if (auto fast = detail::fast_reply(line, env_, limits_.max_batch_points))
-        return {std::move(*fast), false};
+        return {{std::move(*fast), false}, nullptr};
     } catch (...) {
       // bad_alloc and the like: the general path reports it
     }
   }
-  return handle_general(line, session);
+  return prepare_general(line, session);
 }
 
-Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& session) const {
+std::string Dispatcher::time_limit_message(const std::string& method) const {
+  char limit[32];
+  std::snprintf(limit, sizeof limit, "%g", limits_.max_request_time_s);
+  return method + ": not answered within the server's time limit of " + limit +
+         " s per request (--request-time-limit); cancelled";
+}
+
+std::string Dispatcher::time_limit_reply(const SlowCall& call) const {
+  return error_reply(call.id, error_code::kTimeLimit, time_limit_message(call.method));
+}
+
+std::string Dispatcher::busy_reply(const SlowCall& call) const {
+  return error_reply(call.id, error_code::kBusy,
+                     call.method + ": server busy: " + std::to_string(limits_.max_queued_jobs) +
+                         " slow requests already wait for a worker; retry later");
+}
+
+const std::string& Dispatcher::method_of(const SlowCall& call) { return call.method; }
+
+Dispatcher::Outcome Dispatcher::run(const SlowCall& call, const RequestBudget& budget) const {
+  try {
+    if (budget.expired()) return {time_limit_reply(call), false};
+    Outcome out = compute(call, true, budget);
+    // A reply later than the limit is never sent: the client has been told (or will be) that
+    // the request timed out, whichever of the two the server delivers first.
+    if (budget.expired()) return {time_limit_reply(call), false};
+    return out;
+  } catch (...) {
+    return {error_reply(call.id, error_code::kInternalError, "internal error"), false};
+  }
+}
+
+Dispatcher::Prepared Dispatcher::prepare_general(std::string_view line, Session& session) const {
   json id = nullptr;
   try {
-    if (line.size() > limits_.max_request_bytes) return {too_large_reply(), true};
+    if (line.size() > limits_.max_request_bytes) return {{too_large_reply(), true}, nullptr};
     if (nesting_depth(line, limits_.max_json_depth) > limits_.max_json_depth)
-      return {error_reply(nullptr, error_code::kParseError,
-                          "nested deeper than " + std::to_string(limits_.max_json_depth)),
-              false};
+      return {{error_reply(nullptr, error_code::kParseError,
+                           "nested deeper than " + std::to_string(limits_.max_json_depth)),
+               false},
+              nullptr};
     json req = json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
-    if (req.is_discarded()) return {error_reply(nullptr, error_code::kParseError, "parse error: not JSON"), false};
-    if (!req.is_object())
-      return {error_reply(nullptr, error_code::kInvalidRequest, "request must be a JSON object"), false};
+    const auto fail = [&](int code, const std::string& message, bool close = false) {
+      return Prepared{{error_reply(id, code, message), close}, nullptr};
+    };
+    if (req.is_discarded()) return fail(error_code::kParseError, "parse error: not JSON");
+    if (!req.is_object()) return fail(error_code::kInvalidRequest, "request must be a JSON object");
     if (req.contains("id")) {
       const json& i = req["id"];
       if (!(i.is_null() || i.is_string() || i.is_number()))
-        return {error_reply(nullptr, error_code::kInvalidRequest, "id must be a string, a number or null"), false};
+        return fail(error_code::kInvalidRequest, "id must be a string, a number or null");
       id = i;
     }
     for (const auto& [key, value] : req.items()) {
       if (key != "id" && key != "method" && key != "params" && key != "jsonrpc")
-        return {error_reply(id, error_code::kInvalidRequest, "unknown member \"" + key + "\""), false};
+        return fail(error_code::kInvalidRequest, "unknown member \"" + key + "\"");
     }
     if (req.contains("jsonrpc") && req["jsonrpc"] != "2.0")
-      return {error_reply(id, error_code::kInvalidRequest, "jsonrpc must be \"2.0\" when given"), false};
+      return fail(error_code::kInvalidRequest, "jsonrpc must be \"2.0\" when given");
     if (!req.contains("method") || !req["method"].is_string())
-      return {error_reply(id, error_code::kInvalidRequest, "method: missing or not a string"), false};
-    const std::string method = req["method"].get<std::string>();
-    json params = json::object();
+      return fail(error_code::kInvalidRequest, "method: missing or not a string");
+    auto call = std::make_shared<SlowCall>();
+    call->method = req["method"].get<std::string>();
+    call->params = json::object();
     if (req.contains("params")) {
-      if (!req["params"].is_object())
-        return {error_reply(id, error_code::kInvalidParams, "params must be an object"), false};
-      params = req["params"];
+      if (!req["params"].is_object()) return fail(error_code::kInvalidParams, "params must be an object");
+      call->params = std::move(req["params"]);
     }
+    const std::string& method = call->method;
+    const json& params = call->params;
 
     if (!token_.empty() && !session.authenticated) {
       if (method != "hello")
-        return {error_reply(id, error_code::kUnauthorized, "unauthorized: send hello with the token first"), true};
+        return fail(error_code::kUnauthorized, "unauthorized: send hello with the token first", true);
       const bool ok = params.contains("token") && params["token"].is_string() &&
                       constant_time_equal(params["token"].get_ref<const std::string&>(), token_);
-      if (!ok) return {error_reply(id, error_code::kUnauthorized, "unauthorized: wrong or missing token"), true};
+      if (!ok) return fail(error_code::kUnauthorized, "unauthorized: wrong or missing token", true);
       session.authenticated = true;
     }
+    call->id = id;
+    // solar_power's batch form too: each pose costs a sun position and a shadow test,
+    // 100,000 poses about 23 s on the Berlin tile (exact shadows).
+    if (is_slow_method(method) || (method == "solar_power" && params.contains("poses")))
+      return {{}, std::move(call)};
+    return {compute(*call, token_.empty() || session.authenticated, RequestBudget{}), nullptr};
+  } catch (const std::bad_alloc&) {
+    return {{error_reply(id, error_code::kInternalError, "out of memory"), false}, nullptr};
+  } catch (const std::exception& e) {
+    return {{error_reply(id, error_code::kInternalError, std::string("internal error: ") + e.what()), false},
+            nullptr};
+  } catch (...) {
+    return {{error_reply(id, error_code::kInternalError, "internal error"), false}, nullptr};
+  }
+}
 
+Dispatcher::Outcome Dispatcher::compute(const SlowCall& call, bool authenticated,
+                                        const RequestBudget& budget) const {
+  const json& id = call.id;
+  const std::string& method = call.method;
+  const json& params = call.params;
+  try {
     json result;
     if (method == "hello") {
       check_keys(params, {"token", "protocol", "client"});
@@ -396,7 +515,7 @@ Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& s
                 {"server", "helio"},
                 {"version", "0.1.0"},
                 {"methods", kMethods},
-                {"authenticated", token_.empty() || session.authenticated},
+                {"authenticated", authenticated},
                 {"limits", limits_json(limits_)}};
     } else if (method == "info") {
       check_keys(params, {});
@@ -469,7 +588,10 @@ Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& s
         for (std::size_t i = 0; i < arr.size(); ++i)
           poses.push_back(pose_param(arr[i], "params.poses[" + std::to_string(i) + "]"));
         json values = json::array();
-        for (const auto& p : poses) values.push_back(number(env_.solar_power(p, t)));
+        for (std::size_t i = 0; i < poses.size(); ++i) {
+          if (i % 64 == 0 && budget.expired()) time_limit(time_limit_message(method));
+          values.push_back(number(env_.solar_power(poses[i], t)));
+        }
         result = {{"power_w", values}};
       }
     } else if (method == "raycast") {
@@ -477,9 +599,9 @@ Dispatcher::Outcome Dispatcher::handle_general(std::string_view line, Session& s
       result = raycast_result(*raycaster_, *services_.bundle, params);
     } else if (method == "shadow_volume") {
       if (!services_.bundle) unavailable("shadow_volume: the server has no city mesh");
-      result = shadow_volume_result(env_, *services_.bundle, params);
+      result = shadow_volume_result(env_, *services_.bundle, params, budget, time_limit_message(method));
     } else if (method == "plan") {
-      result = plan_result(env_, services_, limits_, params);
+      result = plan_result(env_, services_, limits_, params, budget, time_limit_message(method));
     } else {
       return {error_reply(id, error_code::kMethodNotFound, "method not found: " + method), false};
     }

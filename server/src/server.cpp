@@ -1,4 +1,6 @@
 // Asio server: one strand per connection, reads lines, answers them in order (protocol.cpp).
+// Slow requests (plan, shadow_volume) run on a bounded worker pool; their connection waits
+// for the result or for the request's deadline, whichever comes first.
 #include "helio/server/server.hpp"
 
 #include "helio/mapping/errors.hpp"
@@ -11,9 +13,13 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
+#include <deque>
+#include <functional>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <system_error>
 #include <thread>
 #include <unordered_map>
@@ -32,6 +38,107 @@ class ConnectionBase {
   virtual void drain() = 0;
   /// Close now. Thread-safe.
   virtual void abort() = 0;
+};
+
+/// One slow request on its way through the worker pool. Shared by the connection (until it
+/// has answered) and the worker (until it has run it); `cancelled` is how the connection
+/// tells the worker that nobody waits for the result any more.
+struct SlowJob {
+  std::shared_ptr<const SlowCall> call;
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  std::uint64_t seq = 0;  // per connection: tells a late result from the current job's
+  std::atomic<bool> cancelled{false};
+  /// Called once on the worker thread with the reply; hands it to the connection's strand.
+  std::function<void(Dispatcher::Outcome)> done;
+
+  RequestBudget budget() const {
+    RequestBudget b;
+    b.deadline = deadline;
+    b.cancelled = &cancelled;
+    return b;
+  }
+};
+
+/// Threads that run slow requests, off the I/O threads, with a bounded queue.
+class WorkerPool {
+ public:
+  WorkerPool(const Dispatcher& dispatcher, std::size_t max_queued)
+      : dispatcher_(dispatcher), max_queued_(max_queued) {}
+  ~WorkerPool() { shutdown(); }
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+
+  void start(unsigned n) {
+    for (unsigned i = 0; i < n; ++i) threads_.emplace_back([this] { work(); });
+  }
+  /// False (and the job untouched) when max_queued jobs wait already beyond the idle workers.
+  bool submit(std::shared_ptr<SlowJob> job) {
+    {
+      std::lock_guard lock(mutex_);
+      if (stopping_) return false;
+      // Jobs abandoned while waiting (deadline passed, connection gone) free their place.
+      std::erase_if(queue_, [](const std::shared_ptr<SlowJob>& j) { return j->cancelled.load(); });
+      if (queue_.size() >= max_queued_ + idle_) return false;
+      queue_.push_back(std::move(job));
+    }
+    cv_.notify_one();
+    return true;
+  }
+  std::size_t queued() const {
+    std::lock_guard lock(mutex_);
+    return queue_.size();
+  }
+  /// Cancels what is queued or running and joins the threads (a running job ends when it
+  /// next polls its budget). With a time point, waits at most until then and returns false
+  /// (threads not joined) if a job is still running. Idempotent.
+  bool shutdown(std::optional<std::chrono::steady_clock::time_point> until = std::nullopt) {
+    {
+      std::unique_lock lock(mutex_);
+      stopping_ = true;
+      for (auto& j : queue_) j->cancelled = true;
+      queue_.clear();
+      for (auto& j : running_) j->cancelled = true;
+      cv_.notify_all();
+      if (until && !cv_.wait_until(lock, *until, [&] { return running_.empty(); })) return false;
+    }
+    for (auto& t : threads_)
+      if (t.joinable()) t.join();
+    return true;
+  }
+
+ private:
+  void work() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+      ++idle_;
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      --idle_;
+      if (stopping_) return;
+      std::shared_ptr<SlowJob> job = std::move(queue_.front());
+      queue_.pop_front();
+      running_.push_back(job);
+      lock.unlock();
+      // run() never throws; done() only posts (bad_alloc at worst: the deadline answers).
+      Dispatcher::Outcome out = dispatcher_.run(*job->call, job->budget());
+      try {
+        job->done(std::move(out));
+      } catch (...) {
+      }
+      lock.lock();
+      std::erase(running_, job);
+      if (stopping_) cv_.notify_all();  // shutdown() waits for running_ to empty
+    }
+  }
+
+  const Dispatcher& dispatcher_;
+  const std::size_t max_queued_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<std::shared_ptr<SlowJob>> queue_;
+  std::vector<std::shared_ptr<SlowJob>> running_;
+  std::vector<std::thread> threads_;
+  std::size_t idle_ = 0;  // workers waiting for a job
+  bool stopping_ = false;
 };
 
 }  // namespace
@@ -98,6 +205,8 @@ struct ServerCore {
     });
   }
   std::chrono::steady_clock::time_point drain_deadline;
+  // Declared last: destroyed (its threads joined) before the dispatcher and io they use.
+  WorkerPool pool{dispatcher, options.limits.max_queued_jobs};
 };
 
 struct Server::Impl : ServerCore {
@@ -111,7 +220,8 @@ class Connection final : public ConnectionBase,
                          public std::enable_shared_from_this<Connection<Socket>> {
  public:
   Connection(ServerCore& server, Socket socket)
-      : server_(server), socket_(std::move(socket)), timer_(socket_.get_executor()) {}
+      : server_(server), socket_(std::move(socket)), timer_(socket_.get_executor()),
+        deadline_timer_(socket_.get_executor()) {}
 
   void start() {
     asio::dispatch(socket_.get_executor(), [self = this->shared_from_this()] {
@@ -124,7 +234,8 @@ class Connection final : public ConnectionBase,
   void drain() override {
     asio::post(socket_.get_executor(), [self = this->shared_from_this()] {
       // Idle in a read with nothing sent: close. Otherwise the requests already sent (also
-      // those still in the socket buffer) are answered first; read() closes after them.
+      // those still in the socket buffer, and a slow one on a worker) are answered first;
+      // read() closes after them.
       if (self->reading_ && self->nothing_pending()) self->close();
     });
   }
@@ -144,8 +255,12 @@ class Connection final : public ConnectionBase,
   }
 
  private:
+  // Everything below runs on the connection's strand. One of three things is under way at a
+  // time: a read, a write, or a slow job (while it runs, no further request is read, so the
+  // replies stay in request order and a pipelining client cannot queue unbounded work).
+
   void read() {
-    if (closed_) return;
+    if (closed_ || reading_) return;
     if (server_.stopping && nothing_pending()) {
       close();
       return;
@@ -159,7 +274,8 @@ class Connection final : public ConnectionBase,
         self->close();
         return;
       }
-      self->received(n);
+      self->in_.append(self->chunk_.data(), n);
+      self->process();
     });
   }
 
@@ -193,12 +309,11 @@ class Connection final : public ConnectionBase,
         std::chrono::duration<double>(server_.options.limits.idle_timeout_s));
   }
 
-  void received(std::size_t n) {
+  /// Answers the complete lines in in_ until one is slow (handed to the pool), then writes.
+  void process() {
     const Limits& limits = server_.options.limits;
-    in_.append(chunk_.data(), n);
     std::size_t begin = 0;
-    bool close_after = false;
-    while (!close_after) {
+    while (!job_ && !close_after_) {
       // A long line arrives in many reads: search for its end only in the new bytes.
       const std::size_t end = in_.find('\n', std::max(begin, scanned_));
       if (end == std::string::npos) break;
@@ -206,35 +321,103 @@ class Connection final : public ConnectionBase,
       begin = end + 1;
       if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
       if (line.find_first_not_of(" \t") == std::string_view::npos) continue;  // blank line
-      Dispatcher::Outcome outcome = server_.dispatcher.handle(line, session_);
-      out_ += outcome.reply;
-      out_ += '\n';
-      close_after = outcome.close;
+      Dispatcher::Prepared prepared = server_.dispatcher.prepare(line, session_);
+      if (prepared.slow) {
+        submit(std::move(prepared.slow));
+        continue;
+      }
+      pending_ += prepared.outcome.reply;
+      pending_ += '\n';
+      close_after_ = prepared.outcome.close;
     }
     in_.erase(0, begin);
-    scanned_ = in_.size();
-    if (!close_after && in_.size() > limits.max_request_bytes) {
-      out_ += server_.dispatcher.too_large_reply();
-      out_ += '\n';
-      close_after = true;
+    // Stopped at a slow request: the rest may hold whole lines, scan it again afterwards.
+    scanned_ = job_ ? 0 : in_.size();
+    if (!job_ && !close_after_ && in_.size() > limits.max_request_bytes) {
+      pending_ += server_.dispatcher.too_large_reply();
+      pending_ += '\n';
+      close_after_ = true;
     }
-    if (close_after) {
+    if (close_after_) {
       in_.clear();
       scanned_ = 0;
     }
-    if (out_.empty()) {
-      read();
+    flush();
+  }
+
+  /// Queues a slow call on the pool and arms its deadline; a full queue answers busy at once.
+  void submit(std::shared_ptr<const SlowCall> call) {
+    auto job = std::make_shared<SlowJob>();
+    job->call = std::move(call);
+    job->deadline = RequestBudget::from_now(server_.options.limits.max_request_time_s).deadline;
+    job->seq = ++job_seq_;
+    // The worker holds no reference to the connection: a connection closed meanwhile is
+    // gone, and the late reply finds nobody (weak_ptr) and is dropped.
+    job->done = [weak = this->weak_from_this(), ex = socket_.get_executor(),
+                 seq = job->seq](Dispatcher::Outcome out) {
+      asio::post(ex, [weak, seq, out = std::move(out)]() mutable {
+        if (auto self = weak.lock()) self->job_finished(seq, std::move(out));
+      });
+    };
+    if (!server_.pool.submit(job)) {
+      pending_ += server_.dispatcher.busy_reply(*job->call);
+      pending_ += '\n';
       return;
     }
-    close_after_write_ = close_after;
+    job_ = std::move(job);
+    // No read or write is pending now, and the worker and the timer hold weak references:
+    // the connection keeps itself alive until the job is answered or the connection closed.
+    keep_alive_ = this->shared_from_this();
+    if (job_->deadline == std::chrono::steady_clock::time_point::max()) return;  // no limit
+    deadline_timer_.expires_at(job_->deadline);
+    deadline_timer_.async_wait([weak = this->weak_from_this(), seq = job_->seq](std::error_code ec) {
+      if (ec) return;
+      if (auto self = weak.lock()) self->job_expired(seq);
+    });
+  }
+
+  void job_finished(std::uint64_t seq, Dispatcher::Outcome out) {
+    if (closed_ || !job_ || job_->seq != seq) return;  // answered by its deadline already
+    deadline_timer_.cancel();
+    job_.reset();
+    pending_ += out.reply;
+    pending_ += '\n';
+    close_after_ = close_after_ || out.close;
+    const auto self = std::move(keep_alive_);
+    process();
+  }
+
+  /// The deadline passed before the result: tell the client, cancel the work, go on.
+  void job_expired(std::uint64_t seq) {
+    if (closed_ || !job_ || job_->seq != seq) return;
+    job_->cancelled = true;
+    pending_ += server_.dispatcher.time_limit_reply(*job_->call);
+    pending_ += '\n';
+    job_.reset();
+    const auto self = std::move(keep_alive_);
+    process();
+  }
+
+  /// Writes what is pending; when all is written: close, wait for the slow job, or read.
+  void flush() {
+    if (closed_ || writing_) return;
+    if (pending_.empty()) {
+      if (close_after_) close();
+      else if (!job_) read();
+      return;
+    }
+    out_.swap(pending_);
+    pending_.clear();
+    writing_ = true;
     asio::async_write(socket_, asio::buffer(out_),
                       [self = this->shared_from_this()](std::error_code ec, std::size_t) {
+                        self->writing_ = false;
                         self->out_.clear();
-                        if (ec || self->close_after_write_) {
+                        if (ec) {
                           self->close();
                           return;
                         }
-                        self->read();
+                        self->flush();
                       });
   }
 
@@ -242,6 +425,12 @@ class Connection final : public ConnectionBase,
     if (closed_) return;
     closed_ = true;
     timer_.cancel();
+    deadline_timer_.cancel();
+    if (job_) {
+      job_->cancelled = true;  // nobody waits for it any more
+      job_.reset();
+    }
+    const auto self = std::move(keep_alive_);  // may be the last reference: released on return
     std::error_code ignored;
     socket_.shutdown(asio::socket_base::shutdown_both, ignored);
     socket_.close(ignored);
@@ -251,15 +440,21 @@ class Connection final : public ConnectionBase,
   ServerCore& server_;
   Socket socket_;
   asio::steady_timer timer_;
+  asio::steady_timer deadline_timer_;  // of job_
   std::array<char, 65536> chunk_{};
   std::string in_;
   std::size_t scanned_ = 0;  // in_[0, scanned_) holds no newline
-  std::string out_;
+  std::string out_;          // being written
+  std::string pending_;      // replies to write next
   Dispatcher::Session session_;
+  std::shared_ptr<SlowJob> job_;  // the slow request being answered, if any
+  std::shared_ptr<Connection> keep_alive_;  // this, while job_ is set
+  std::uint64_t job_seq_ = 0;
   bool reading_ = false;
+  bool writing_ = false;
   std::chrono::steady_clock::time_point last_input_{};
   bool closed_ = false;
-  bool close_after_write_ = false;
+  bool close_after_ = false;  // close once pending_ is written
 };
 
 bool is_loopback(const asio::ip::address& a) {
@@ -318,14 +513,24 @@ void ServerCore::begin_stop() {
   });
 }
 
+namespace {
+ServerOptions checked(ServerOptions o) {
+  if (!(o.limits.max_request_time_s > 0))  // NaN too
+    throw RangeError("--request-time-limit: must be > 0 s (got " +
+                     std::to_string(o.limits.max_request_time_s) + ")");
+  return o;
+}
+}  // namespace
+
 Server::Server(const shadow::Environment& env, ServerOptions options,
                std::optional<BundleInfo> bundle, CityServices services)
-    : impl_(std::make_unique<Impl>(env, std::move(options), std::move(bundle),
+    : impl_(std::make_unique<Impl>(env, checked(std::move(options)), std::move(bundle),
                                    std::move(services))) {}
 
 Server::~Server() {
   stop();
   wait();
+  impl_->pool.shutdown();  // joins a worker that wait() gave up on
   std::error_code ignored;
   for (const auto& p : impl_->unix_paths) std::filesystem::remove(p, ignored);
 }
@@ -394,6 +599,9 @@ void Server::start() {
   if (impl_->started.exchange(true)) return;
   for (auto& a : impl_->tcp_acceptors) impl_->accept(*a);
   for (auto& a : impl_->unix_acceptors) impl_->accept(*a);
+  unsigned workers = impl_->options.workers;
+  if (workers == 0) workers = std::max(1u, std::thread::hardware_concurrency());
+  impl_->pool.start(workers);
   unsigned n = impl_->options.threads;
   if (n == 0) n = std::max(1u, std::thread::hardware_concurrency());
   for (unsigned i = 0; i < n; ++i) {
@@ -415,15 +623,22 @@ void Server::start() {
 
 void Server::stop() { impl_->begin_stop(); }
 
-void Server::wait() {
+bool Server::wait() {
   if (!impl_->started) {
     // Never started: run the queued stop work here.
     impl_->io.run();
-    return;
+    return impl_->pool.shutdown();
   }
   for (auto& t : impl_->threads)
     if (t.joinable()) t.join();
+  // Every connection has closed (and cancelled its job): the workers end with their jobs,
+  // unless one is inside a step that does not poll; give them until a second past the
+  // drain deadline.
+  return impl_->pool.shutdown(std::max(impl_->drain_deadline, std::chrono::steady_clock::now()) +
+                              std::chrono::seconds(1));
 }
+
+std::size_t Server::queued_jobs() const { return impl_->pool.queued(); }
 
 std::size_t Server::connections() const {
   std::lock_guard lock(impl_->mutex);

@@ -4,6 +4,7 @@
 #include "box_env.hpp"
 #include "city_fixture.hpp"
 #include "line_client.hpp"
+#include "running_server.hpp"
 
 #include "helio/planning/plan.hpp"
 #include "helio/server/client.hpp"
@@ -30,31 +31,10 @@ const char* const kNoon = "2024-06-21T11:00:00Z";   // sun high in the south at 
 const char* const kNight = "2024-06-21T23:00:00Z";  // sun below the horizon at 52 N
 constexpr double kPi = 3.14159265358979323846;
 
-struct CityServer {
-  explicit CityServer(const shadow::Environment& env, bool with_city = true) {
-    ServerOptions o;
-    o.threads = 2;
-    CityServices s;
-    if (with_city) s.bundle = test::box_city();
-    server = std::make_unique<Server>(env, o, std::nullopt, s);
-    port = server->listen_tcp("127.0.0.1", 0);
-    std::string tmpl = (std::filesystem::temp_directory_path() / "helio-methods-XXXXXX").string();
-    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    dir = tmpl;
-    socket = (dir / "s.sock").string();
-    server->listen_unix(socket);
-    server->start();
-  }
-  ~CityServer() {
-    server->stop();
-    server->wait();
-    server.reset();
-    std::filesystem::remove_all(dir);
-  }
-  std::unique_ptr<Server> server;
-  unsigned short port = 0;
-  std::filesystem::path dir;
-  std::string socket;
+/// A running server over `env`, with the box city's mesh unless with_city is false.
+struct CityServer : test::RunningServer {
+  explicit CityServer(const shadow::Environment& env, bool with_city = true)
+      : RunningServer(env, {}, with_city ? CityServices{test::box_city()} : CityServices{}) {}
 };
 
 json req(int id, const std::string& method, json params) {

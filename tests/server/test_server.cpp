@@ -3,6 +3,7 @@
 // clients, slow and vanishing clients, tokens, and the graceful stop.
 #include "box_env.hpp"
 #include "line_client.hpp"
+#include "running_server.hpp"
 
 #include "helio/mapping/errors.hpp"
 #include "helio/server/protocol.hpp"
@@ -41,28 +42,7 @@ std::filesystem::path temp_dir() {
   return tmpl;
 }
 
-/// A running server on 127.0.0.1:port and a Unix socket.
-struct Running {
-  explicit Running(const shadow::Environment& env, ServerOptions o = {}) {
-    if (o.threads == 0) o.threads = 2;
-    server = std::make_unique<Server>(env, o);
-    port = server->listen_tcp("127.0.0.1", 0);
-    dir = temp_dir();
-    socket = (dir / "helio.sock").string();
-    server->listen_unix(socket);
-    server->start();
-  }
-  ~Running() {
-    server->stop();
-    server->wait();
-    server.reset();
-    std::filesystem::remove_all(dir);
-  }
-  std::unique_ptr<Server> server;
-  unsigned short port = 0;
-  std::filesystem::path dir;
-  std::string socket;
-};
+using Running = test::RunningServer;
 
 json req(json id, const std::string& method, json params = json::object()) {
   return {{"jsonrpc", "2.0"}, {"id", std::move(id)}, {"method", method}, {"params", std::move(params)}};

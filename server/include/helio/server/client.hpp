@@ -57,9 +57,13 @@ class RemoteEnvironment final : public shadow::Environment {
   const nlohmann::json& server_hello() const { return hello_; }
 
  private:
-  std::vector<nlohmann::json> batch_call(const std::string& method, const char* key,
-                                         const std::vector<Eigen::Vector3d>& points,
-                                         const nlohmann::json& extra) const;
+  /// Batch requests written with std::to_chars, replies of the plain shape read directly
+  /// (anything else through nlohmann::json); values as doubles (bools as 0 / 1).
+  /// `extra` is the text of the other params members, each followed by a comma.
+  std::vector<double> batch_values(const std::string& method, const char* key, bool boolean,
+                                   const std::vector<Eigen::Vector3d>& points,
+                                   const std::string& extra) const;
+  nlohmann::json result_of(const std::string& line, const std::string& method, long long id) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
   mutable std::mutex mutex_;

@@ -7,6 +7,8 @@
 #include "helio/mapping/bundle.hpp"
 #include "helio/shadow/environment.hpp"
 
+#include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -30,6 +32,12 @@ inline constexpr int kUnauthorized = -32001;    ///< Token missing or wrong.
 /// Valid request whose answer cannot be computed (no city mesh, a shadow volume that
 /// failed or a sun below the horizon).
 inline constexpr int kUnavailable = -32002;
+/// A slow request (plan, shadow_volume) ran past Limits::max_request_time_s; it was
+/// cancelled and its late result, if any, discarded. The connection stays open.
+inline constexpr int kTimeLimit = -32003;
+/// The server's queue of slow requests is full (Limits::max_queued_jobs); retry later.
+/// The connection stays open.
+inline constexpr int kBusy = -32004;
 }  // namespace error_code
 
 /// What the server tells clients about the data it serves (all optional, for `info`).
@@ -54,7 +62,41 @@ struct Limits {
   double max_plan_time_s = 10.0;
   /// `plan`: most lattice nodes (bounds / resolution) a request may ask for.
   std::size_t max_plan_nodes = 10'000'000;
+  /// Slow requests (plan, shadow_volume): from the moment the server has read the request
+  /// to its reply, queueing included, s (> 0; infinity: no limit). Past it the client gets
+  /// error_code::kTimeLimit.
+  double max_request_time_s = 10.0;
+  /// Slow requests waiting for a worker (not counting those running); one more is answered
+  /// error_code::kBusy at once.
+  std::size_t max_queued_jobs = 64;
 };
+
+/// Methods whose work runs on the server's worker pool rather than on an I/O thread,
+/// because one request may take seconds (a complex building's exact shadow volume, a plan).
+/// `solar_power` with "poses" (the batch form) is a slow request as well.
+bool is_slow_method(std::string_view method);
+
+/// The time budget of one request and its cooperative cancellation.
+struct RequestBudget {
+  /// The reply must be ready by then; time_point::max(): no limit.
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  /// Set by the server to abandon the request (deadline passed, connection gone, shutdown).
+  /// May be null.
+  const std::atomic<bool>* cancelled = nullptr;
+  /// True once cancelled or past the deadline.
+  bool expired() const {
+    return (cancelled && cancelled->load(std::memory_order_relaxed)) ||
+           (deadline != std::chrono::steady_clock::time_point::max() &&
+            std::chrono::steady_clock::now() >= deadline);
+  }
+  /// Seconds left before the deadline (infinity without one; may be negative).
+  double remaining_s() const;
+  /// A budget of `limit_s` seconds from now (infinity or a value too large: no deadline).
+  static RequestBudget from_now(double limit_s, const std::atomic<bool>* cancelled = nullptr);
+};
+
+/// A parsed, authenticated request of a slow method, waiting to be run (opaque; protocol.cpp).
+struct SlowCall;
 
 class Raycaster;
 
@@ -92,6 +134,26 @@ class Dispatcher {
   /// handle() without the fast path: every request through nlohmann::json (for tests and
   /// the fuzz target, which check that both paths agree).
   Outcome handle_general(std::string_view line, Session& session) const;
+
+  /// A request line after parsing: either answered already, or a slow call (is_slow_method,
+  /// or solar_power with "poses") for run(), which the server does on a worker thread.
+  struct Prepared {
+    Outcome outcome;                        ///< The reply when `slow` is null.
+    std::shared_ptr<const SlowCall> slow;   ///< Non-null: still to be run.
+  };
+  /// Parses and answers a request, except that the work of a slow method is returned
+  /// undone. Never throws (but bad_alloc, as any allocation).
+  Prepared prepare(std::string_view line, Session& session) const;
+  /// Does a slow call's work within `budget`: plan's search gets the remaining time as its
+  /// wall-clock limit, shadow_volume polls budget.expired() between Boolean steps. A reply
+  /// that is not ready before the deadline is time_limit_reply(). Never throws.
+  Outcome run(const SlowCall& call, const RequestBudget& budget) const;
+  /// The kTimeLimit reply of a slow call (names the method and the limit).
+  std::string time_limit_reply(const SlowCall& call) const;
+  /// The kBusy reply of a slow call refused because the queue is full.
+  std::string busy_reply(const SlowCall& call) const;
+  /// The method of a slow call ("plan", "shadow_volume").
+  static const std::string& method_of(const SlowCall& call);
   /// The reply sent before closing a connection whose request line exceeds the limit.
   std::string too_large_reply() const;
   /// The reply sent to a connection refused because of max_connections.
@@ -101,6 +163,11 @@ class Dispatcher {
   bool requires_token() const { return !token_.empty(); }
 
  private:
+  Prepared prepare_general(std::string_view line, Session& session) const;
+  /// The method's work and its reply (errors included) for an accepted request.
+  Outcome compute(const SlowCall& call, bool authenticated, const RequestBudget& budget) const;
+  std::string time_limit_message(const std::string& method) const;
+
   const shadow::Environment& env_;
   std::optional<BundleInfo> bundle_;
   Limits limits_;

@@ -1,8 +1,10 @@
-// First hit of a ray against the city mesh, for the protocol's `raycast` method. CGAL stays in
-// raycast.cpp (an AABB tree of Epick triangles, built on the first query).
+// First hit of a ray against the city mesh, for the protocol's `raycast` method: the shadow
+// layer's ExactShadow::first_hit, with the AABB tree built on the first query rather than at
+// start-up.
 #pragma once
 
 #include "helio/mapping/city_model.hpp"
+#include "helio/shadow/exact_shadow.hpp"
 
 #include <Eigen/Core>
 
@@ -15,11 +17,7 @@
 namespace helio::server {
 
 /// Where a ray first meets the mesh.
-struct RayHit {
-  double distance_m = 0;                               ///< Along the unit direction, metres.
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();     ///< Local ENU metres.
-  std::uint32_t building = 0;                          ///< CityMesh::triangle_building of the hit.
-};
+using RayHit = shadow::RayHit;
 
 /// Ray queries over a CityMesh. The AABB tree is built on the first query (thread-safe,
 /// std::call_once); queries are const and may run on many threads at once.
@@ -42,11 +40,10 @@ class Raycaster {
   std::size_t triangle_count() const;
 
  private:
-  struct Impl;
-  void build() const;
+  const shadow::ExactShadow& tree() const;
   std::shared_ptr<const mapping::CityMesh> mesh_;
   mutable std::once_flag once_;
-  mutable std::unique_ptr<Impl> impl_;
+  mutable std::unique_ptr<shadow::ExactShadow> tree_;
 };
 
 }  // namespace helio::server

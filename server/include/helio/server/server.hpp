@@ -17,12 +17,20 @@ struct ServerOptions {
   Limits limits;
   std::string token;      ///< Non-empty: clients must send it in `hello` first.
   unsigned threads = 0;   ///< I/O threads; 0 = hardware concurrency (at least 1).
-  double drain_timeout_s = 10.0;  ///< stop(): connections still busy after this are cut, s.
+  /// Worker threads for slow requests (is_slow_method: plan, shadow_volume), which never run
+  /// on the I/O threads; 0 = hardware concurrency (at least 1).
+  unsigned workers = 0;
+  /// stop(): connections still busy after this are cut and their slow requests cancelled, s.
+  double drain_timeout_s = 10.0;
 };
 
 /// Life cycle: construct, listen_*(), start(), then stop() (or a signal, see
 /// stop_on_signals) and wait(). Requests of one connection are answered in order; many
-/// connections are served at once by `threads` threads.
+/// connections are served at once by `threads` I/O threads. A slow request (plan,
+/// shadow_volume) goes to a bounded queue served by `workers` threads; its connection reads
+/// no further request until it is answered, by its result or, once
+/// Limits::max_request_time_s has passed since it was read, by a kTimeLimit error (the work
+/// is cancelled cooperatively and a late result is discarded). A full queue answers kBusy.
 class Server {
  public:
   /// `env` must outlive the server and be safe to query from several threads.
@@ -44,13 +52,20 @@ class Server {
   /// Starts the I/O threads and returns.
   void start();
   /// Graceful stop, callable from any thread: no new connections; requests already read are
-  /// answered, then connections close. Idempotent.
+  /// answered (slow ones within their time limit), then connections close. Connections
+  /// still busy after drain_timeout_s are cut and their slow requests cancelled. Idempotent.
   void stop();
-  /// Blocks until the server has stopped and its threads have ended.
-  void wait();
+  /// Blocks until the server has stopped and its I/O threads have ended, then until the
+  /// workers have ended (a worker ends when its request has seen the cancellation, see
+  /// RequestBudget), but not past a second after the drain deadline. Returns false when a
+  /// worker is still inside a step that does not poll: the destructor then waits for it,
+  /// and a process that is exiting anyway may exit without waiting (helio serve does).
+  bool wait();
 
   /// Open connections now (for tests and logs).
   std::size_t connections() const;
+  /// Slow requests waiting for a worker now (not those running; for tests and logs).
+  std::size_t queued_jobs() const;
 
  private:
   struct Impl;

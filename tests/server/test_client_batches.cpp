@@ -1,0 +1,161 @@
+// RemoteEnvironment's batch requests (written with std::to_chars, replies read directly):
+// every coordinate reaches the server as the same double, bit for bit, and the answers equal
+// the in-process Environment's, also for the awkward doubles (-0, subnormals, 17 significant
+// digits, huge values) and across chunk boundaries.
+#include "box_env.hpp"
+
+#include "helio/server/client.hpp"
+#include "helio/server/protocol.hpp"
+#include "helio/server/server.hpp"
+#include "helio/shadow/time.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <iterator>
+#include <limits>
+#include <mutex>
+#include <random>
+#include <utility>
+#include <vector>
+
+namespace helio::server {
+namespace {
+
+using test::BoxEnv;
+
+/// BoxEnv that records every point occupied() is asked about (in arrival order).
+class RecordingEnv final : public shadow::Environment {
+ public:
+  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
+  bool occupied(const Eigen::Vector3d& p) const override {
+    std::lock_guard l(m_);
+    seen_.push_back(p);
+    return box_.occupied(p);
+  }
+  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override { return box_.sunlit(p, t); }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return box_.solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
+
+  std::vector<Eigen::Vector3d> take() const {
+    std::lock_guard l(m_);
+    return std::exchange(seen_, {});
+  }
+  const BoxEnv& box() const { return box_; }
+
+ private:
+  BoxEnv box_;
+  mutable std::mutex m_;
+  mutable std::vector<Eigen::Vector3d> seen_;
+};
+
+bool same_bits(double a, double b) {
+  std::uint64_t x, y;
+  std::memcpy(&x, &a, sizeof x);
+  std::memcpy(&y, &b, sizeof y);
+  return x == y;
+}
+
+/// Random points with all 53 mantissa bits in use, and the doubles text round trips get wrong.
+std::vector<Eigen::Vector3d> awkward_points(std::size_t n) {
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> xy(-55, 55), z(-2, 62);
+  const double specials[] = {-0.0,
+                             0.0,
+                             std::numeric_limits<double>::denorm_min(),
+                             -std::numeric_limits<double>::denorm_min(),
+                             std::numeric_limits<double>::min(),
+                             0.1 + 0.2,
+                             1.0 / 3.0,
+                             9007199254740993.0,  // 2^53 + 1 rounds to 2^53
+                             1e300,
+                             -1.7976931348623157e308,
+                             12.000000000000002,
+                             4.35};
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t i = 0; i < n; ++i) {
+    Eigen::Vector3d p(xy(rng), xy(rng), z(rng));
+    if (i % 5 == 0) p[static_cast<int>(i % 3)] = specials[(i / 5) % std::size(specials)];
+    pts.push_back(p);
+  }
+  return pts;
+}
+
+void check_batches(const ServerOptions& options) {
+  RecordingEnv env;
+  ServerOptions o = options;
+  o.threads = 2;
+  Server server(env, o);
+  const auto port = server.listen_tcp("127.0.0.1", 0);
+  server.start();
+  const RemoteEnvironment remote("127.0.0.1:" + std::to_string(port));
+  const std::vector<Eigen::Vector3d> pts = awkward_points(1000);
+
+  (void)env.take();
+  const std::vector<bool> occ = remote.occupied_batch(pts);
+  const std::vector<Eigen::Vector3d> seen = env.take();
+  ASSERT_EQ(seen.size(), pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      ASSERT_TRUE(same_bits(seen[i][k], pts[i][k])) << "point " << i << "[" << k << "]: sent "
+                                                    << pts[i][k] << ", server read " << seen[i][k];
+
+  const shadow::UtcTime noon = shadow::parse_iso8601("2024-06-21T11:00:00Z");
+  const shadow::UtcTime odd{noon.unix_s + 0.123456789};  // sent as POSIX seconds
+  const std::vector<bool> lit = remote.sunlit_batch(pts, noon);
+  const std::vector<bool> lit_odd = remote.sunlit_batch(pts, odd);
+  const std::vector<double> cl = remote.clearance_batch(pts);
+  ASSERT_EQ(occ.size(), pts.size());
+  ASSERT_EQ(lit.size(), pts.size());
+  ASSERT_EQ(lit_odd.size(), pts.size());
+  ASSERT_EQ(cl.size(), pts.size());
+  std::size_t lit_count = 0, occupied_count = 0, inexact_clearances = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(occ[i], env.box().occupied(pts[i])) << i;
+    EXPECT_EQ(lit[i], env.box().sunlit(pts[i], noon)) << i;
+    EXPECT_EQ(lit_odd[i], env.box().sunlit(pts[i], odd)) << i;
+    EXPECT_TRUE(same_bits(cl[i], env.box().clearance(pts[i]))) << i << ": " << cl[i];
+    lit_count += lit[i];
+    occupied_count += occ[i];
+    inexact_clearances += cl[i] != std::round(cl[i]);
+  }
+  // Both answers occur, and most clearances are irrational distances (all 17 digits matter).
+  EXPECT_GT(lit_count, 0u);
+  EXPECT_LT(lit_count, pts.size());
+  EXPECT_GT(occupied_count, 0u);
+  EXPECT_LT(occupied_count, pts.size());
+  EXPECT_GT(inexact_clearances, pts.size() / 2);
+  // Empty batches send nothing and answer nothing.
+  EXPECT_TRUE(remote.occupied_batch({}).empty());
+  // A non-finite coordinate is refused by the server, and the connection goes on.
+  std::vector<Eigen::Vector3d> bad = {{1, 2, 3}, {std::nan(""), 0, 5}};
+  try {
+    (void)remote.clearance_batch(bad);
+    ADD_FAILURE() << "NaN accepted";
+  } catch (const RemoteError& e) {
+    EXPECT_EQ(e.code(), error_code::kInvalidParams);
+  }
+  EXPECT_EQ(remote.occupied_batch({{15, 15, 10}, {0, 0, 10}}), std::vector<bool>({true, false}));
+}
+
+TEST(RemoteBatches, OneRequestPerBatch) { check_batches(ServerOptions{}); }
+
+TEST(RemoteBatches, SplitByPointCount) {
+  ServerOptions o;
+  o.limits.max_batch_points = 97;  // 1000 points: 11 requests, the last one short
+  check_batches(o);
+}
+
+TEST(RemoteBatches, SplitByRequestBytes) {
+  ServerOptions o;
+  o.limits.max_request_bytes = 3000;  // ~60 bytes a point: about 50 points a request
+  check_batches(o);
+}
+
+}  // namespace
+}  // namespace helio::server
