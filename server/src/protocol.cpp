@@ -486,7 +486,10 @@ Dispatcher::Prepared Dispatcher::prepare_general(std::string_view line, Session&
     call->id = id;
     // solar_power's batch form too: each pose costs a sun position and a shadow test,
     // 100,000 poses about 23 s on the Berlin tile (exact shadows).
-    if (is_slow_method(method) || (method == "solar_power" && params.contains("poses")))
+    // clearance too while its distance map is still being built (up to ~30 s on Berlin at
+    // start-up): answered on a worker, so it cannot hold an I/O thread that long.
+    if (is_slow_method(method) || (method == "solar_power" && params.contains("poses")) ||
+        (method == "clearance" && !env_.clearance_ready()))
       return {{}, std::move(call)};
     return {compute(*call, token_.empty() || session.authenticated, RequestBudget{}), nullptr};
   } catch (const std::bad_alloc&) {

@@ -51,6 +51,7 @@ const mapping::ClearanceMap& LocalEnvironment::clearance_map() const {
     const auto box = opt_.clearance_box ? opt_.clearance_box->intersection(bounds()) : bounds();
     clearance_ = std::make_unique<mapping::ClearanceMap>(bundle_->occupancy->shared_tree(), box,
                                                          opt_.max_clearance_m);
+    clearance_built_.store(true, std::memory_order_release);
   });
   return *clearance_;
 }

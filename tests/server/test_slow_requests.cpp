@@ -25,6 +25,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <atomic>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -39,27 +40,28 @@ namespace ec = error_code;
 
 const char* const kNoon = "2024-06-21T11:00:00Z";  // sun high in the south at 13.4 E
 
-/// BoxEnv whose sun() can be made to block; every other method answers at once.
+/// BoxEnv whose sun() can be made to block; every other method answers at once, except
+/// clearance() after clearance_unready(): it then says its map is not built, and the first
+/// call blocks at the same gate (as if building it) before it answers.
 class SunGatedEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
   bool occupied(const Eigen::Vector3d& p) const override { return box_.occupied(p); }
-  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
+  double clearance(const Eigen::Vector3d& p) const override {
+    if (!clearance_ready_) {
+      hold();
+      clearance_ready_ = true;
+    }
+    return box_.clearance(p);
+  }
+  bool clearance_ready() const override { return clearance_ready_; }
+  void clearance_unready() { clearance_ready_ = false; }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override { return box_.sunlit(p, t); }
   double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
     return box_.solar_power(pose, t);
   }
   shadow::SunPosition sun(shadow::UtcTime t) const override {
-    {
-      std::unique_lock l(m_);
-      if (gated_) {
-        ++inside_;
-        cv_.notify_all();
-        cv_.wait_for(l, std::chrono::seconds(20), [&] { return !gated_; });
-        --inside_;
-        cv_.notify_all();
-      }
-    }
+    hold();
     return box_.sun(t);
   }
 
@@ -86,7 +88,17 @@ class SunGatedEnv final : public shadow::Environment {
   const BoxEnv& box() const { return box_; }
 
  private:
+  void hold() const {
+    std::unique_lock l(m_);
+    if (!gated_) return;
+    ++inside_;
+    cv_.notify_all();
+    cv_.wait_for(l, std::chrono::seconds(20), [&] { return !gated_; });
+    --inside_;
+    cv_.notify_all();
+  }
   BoxEnv box_;
+  mutable std::atomic<bool> clearance_ready_{true};
   mutable std::mutex m_;
   mutable std::condition_variable cv_;
   bool gated_ = false;
@@ -413,6 +425,36 @@ TEST(SlowRequests, DispatcherHandleAppliesTheLimitInProcess) {
   r = json::parse(unlimited.run(*p.slow, RequestBudget::from_now(60, &cancelled)).reply);
   EXPECT_EQ(code_of(r), ec::kTimeLimit) << r;
   EXPECT_EQ(r["id"], 5);
+}
+
+// Before the clearance map exists, a clearance request would wait for it (tens of seconds on a
+// city): it then goes to a worker, so even the only I/O thread keeps answering others.
+TEST(SlowRequests, ClearanceWaitingForItsMapRunsOffTheIoThread) {
+  SunGatedEnv env;
+  env.clearance_unready();
+  ServerOptions o = with_limit(60);
+  o.threads = 1;
+  o.workers = 1;
+  SlowServer s(env, o);
+  LineClient waiting(s.port, 30.0), other(s.port, 30.0);
+  env.close_gate();
+  const Eigen::Vector3d p(0, 0, 10);
+  waiting.send_json(req(1, "clearance", {{"point", {p.x(), p.y(), p.z()}}}));
+  ASSERT_TRUE(env.wait_inside(1));  // held "building the map", on the worker
+  json r = other.call(sunlit_shaded(2));
+  EXPECT_EQ(r["id"], 2);
+  EXPECT_EQ(r["result"]["sunlit"], false) << r;
+  // Answered while the clearance was still held: on the I/O thread it would only have come
+  // once the gate gave up (after 20 s).
+  EXPECT_EQ(env.inside(), 1);
+  env.open_gate();
+  r = waiting.read_json();
+  EXPECT_EQ(r["id"], 1);
+  // BoxEnv's analytic clearance (a second, independent evaluation of the same formula).
+  EXPECT_EQ(r["result"]["clearance_m"].get<double>(), env.box().clearance(p)) << r;
+  EXPECT_TRUE(env.clearance_ready());
+  r = waiting.call(req(3, "clearance", {{"point", {p.x(), p.y(), p.z()}}}));
+  EXPECT_EQ(r["result"]["clearance_m"].get<double>(), env.box().clearance(p)) << r;
 }
 
 }  // namespace

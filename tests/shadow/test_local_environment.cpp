@@ -100,6 +100,7 @@ TEST(LocalEnvironment, ClearanceNearTheBox) {
   LocalEnvironmentOptions o;
   o.max_clearance_m = 10;
   const LocalEnvironment env(bundle, o);
+  EXPECT_FALSE(env.clearance_ready());  // the map is built by the first query that needs it
   EXPECT_EQ(env.clearance({10, 5, 15}), 0.0);
   // 6.5 m west of the wall x = 0 at a cell centre: the nearest occupied cell centre is the
   // wall's outermost cell, at x = -0.5 if the voxeliser marked the cell the wall face bounds,
@@ -107,6 +108,7 @@ TEST(LocalEnvironment, ClearanceNearTheBox) {
   const double wall_cell = env.occupied({-0.5, 5.5, 15.5}) ? -0.5 : 0.5;
   EXPECT_TRUE(env.occupied({wall_cell, 5.5, 15.5}));
   EXPECT_NEAR(env.clearance({-6.5, 5.5, 15.5}), wall_cell + 6.5, 1e-9);
+  EXPECT_TRUE(env.clearance_ready());
   // Far from everything except the ground, the cap applies.
   const auto B = env.bounds();
   EXPECT_NEAR(env.clearance({B.min().x() + 0.5, B.min().y() + 0.5, 40.5}), 10.0, 1e-9);

@@ -42,6 +42,9 @@ class Environment {
   virtual bool occupied(const Eigen::Vector3d& p) const = 0;
   /// Distance to the nearest occupied cell, metres, capped at the implementation's maximum.
   virtual double clearance(const Eigen::Vector3d& p) const = 0;
+  /// False while the first clearance() would still have to build its distance map (seconds on
+  /// a city); a server then answers clearance requests off its I/O threads. Default: true.
+  virtual bool clearance_ready() const { return true; }
   /// Direct sun reaches p at time t (false when the sun is below the horizon).
   virtual bool sunlit(const Eigen::Vector3d& p, UtcTime t) const = 0;
   /// Electrical power of the panels for a pose at time t, watts (0 in shadow).

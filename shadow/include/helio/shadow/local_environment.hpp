@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -65,6 +66,8 @@ class LocalEnvironment final : public Environment {
   bool occupied(const Eigen::Vector3d& p) const override;
   /// ClearanceMap distance over the clearance box (capped); 0 outside the box.
   double clearance(const Eigen::Vector3d& p) const override;
+  /// True once the clearance map is built (by the first clearance() call).
+  bool clearance_ready() const override { return clearance_built_.load(std::memory_order_acquire); }
   /// Atlas answer (ShadowMode::atlas) or ExactShadow at sun(t).direction_enu.
   bool sunlit(const Eigen::Vector3d& p, UtcTime t) const override;
   std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
@@ -89,6 +92,7 @@ class LocalEnvironment final : public Environment {
   std::optional<Atlas> atlas_;
   std::optional<SunCache> sun_cache_;
   mutable std::once_flag exact_once_, clearance_once_;
+  mutable std::atomic<bool> clearance_built_{false};
   mutable std::unique_ptr<ExactShadow> exact_;
   mutable std::unique_ptr<mapping::ClearanceMap> clearance_;
 };
