@@ -28,6 +28,7 @@ struct ShadowVolumesOptions {
   std::string out;
   double max_length_m = std::numeric_limits<double>::infinity();
   std::string buildings;  // comma-separated ids; empty: all
+  double building_time_limit_s = 30;
   bool quiet = false;
 };
 
@@ -58,6 +59,8 @@ std::vector<std::uint32_t> select_buildings(const mapping::CityBundle& bundle,
 int run(const ShadowVolumesOptions& o) {
   using namespace helio::shadow;
   if (!(o.max_length_m > 0)) throw RangeError("--max-length must be > 0 metres");
+  if (!(o.building_time_limit_s > 0))
+    throw RangeError("--building-time-limit must be > 0 seconds");
   const UtcTime t = parse_iso8601(o.time);
   const mapping::CityBundle bundle = mapping::load_bundle(o.bundle);
   const auto& origin = bundle.metadata.origin;
@@ -86,6 +89,7 @@ int run(const ShadowVolumesOptions& o) {
   for (const auto& b : bundle.buildings) ids.push_back(b.id);
   ShadowVolumeOptions options;
   options.max_length_m = o.max_length_m;
+  options.building_time_limit_s = o.building_time_limit_s;
   const auto start = std::chrono::steady_clock::now();
   auto progress = [&](std::size_t done, std::size_t total) {
     if (o.quiet || (done % 10 != 0 && done != total)) return;
@@ -128,7 +132,8 @@ int run(const ShadowVolumesOptions& o) {
                     {"sweep_length_m", v.sweep_length_m},
                     {"ground_z_m", v.ground_z_m},
                     {"building_repaired", v.building_repaired},
-                    {"touches_itself", v.touches_itself}};
+                    {"touches_itself", v.touches_itself},
+                    {"includes_building", v.includes_building}};
     meshes.push_back(std::move(m));
   }
   mapping::export_meshes(meshes, o.out);
@@ -156,6 +161,8 @@ const RegisterCommand kRegister([](CLI::App& app) -> std::function<int()> {
                   "Maximum shadow length along the sun ray, metres (default: down to the ground)");
   cmd->add_option("--buildings", o->buildings,
                   "Comma-separated building ids to process (default: all)");
+  cmd->add_option("--building-time-limit", o->building_time_limit_s,
+                  "Give up on a building after this many seconds and go on (default 30; inf: none)");
   cmd->add_flag("--quiet", o->quiet, "No progress lines on stderr");
   return [o]() { return run(*o); };
 });

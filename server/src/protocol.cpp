@@ -278,6 +278,7 @@ json shadow_volume_result(const shadow::Environment& env, const mapping::CityBun
           {"self_intersecting", v.self_intersecting},
           {"bounds_volume", v.bounds_volume},
           {"building_repaired", v.building_repaired},
+          {"includes_building", v.includes_building},
           {"volume_m3", number(v.volume_m3)},
           {"sun_azimuth_deg", number(v.sun_azimuth_rad / kDeg)},
           {"sun_elevation_deg", number(v.sun_elevation_rad / kDeg)},

@@ -6,6 +6,8 @@
 //   B (+) [0,L](-s)  =  B  ∪  U_{n.s<0} (T (+) [0,L](-s)),
 // and the shadow volume is that union minus B. Connected patches of back faces are swept as one
 // polyhedron when that polyhedron is embedded (checked exactly); otherwise per triangle.
+// A surface that intersects itself bounds no B: there every non-parallel face is swept and
+// nothing is subtracted, which gives the exact point test's shaded set (includes_building).
 
 #include "helio/shadow/shadow_volume.hpp"
 
@@ -34,6 +36,7 @@
 #include <CGAL/exceptions.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <map>
@@ -65,6 +68,31 @@ void poll(const std::function<bool()>& should_stop) {
   if (should_stop && should_stop()) throw Cancelled{};
 }
 
+/// Corefinement visitor that polls the stop request inside one Boolean operation (every 64th
+/// progress step), so a union that runs for minutes on nearly coplanar faces is abandoned
+/// part-way. Throwing out of corefinement is safe here: its operands are always copies, which
+/// are dropped. CGAL copies the visitor, hence the shared counter.
+struct PollingVisitor : PMP::Corefinement::Default_visitor<EMesh> {
+  explicit PollingVisitor(const std::function<bool()>& stop)
+      : should_stop(&stop), steps(std::make_shared<unsigned>(0)) {}
+  void check() const {
+    if (*should_stop && ((*steps)++ & 63u) == 63u && (*should_stop)()) throw Cancelled{};
+  }
+  void progress_filtering_intersections(double) const { check(); }
+  void edge_face_intersections_step() const { check(); }
+  void intersection_of_coplanar_faces_step() const { check(); }
+  void triangulating_faces_step() const { check(); }
+  void build_output_step() const { check(); }
+
+  const std::function<bool()>* should_stop;
+  std::shared_ptr<unsigned> steps;
+};
+
+/// Named parameters that attach a PollingVisitor to the first operand of a corefinement.
+auto polled(const std::function<bool()>& should_stop) {
+  return CGAL::parameters::visitor(PollingVisitor(should_stop));
+}
+
 /// A closed triangle mesh whose halfedge structure is consistent (no non-manifold vertex that
 /// add_face let through), embedded and bounding a volume. CGAL's orientation and corefinement
 /// functions take all of this as a precondition and do not check it in release builds: feeding
@@ -74,12 +102,21 @@ bool is_embedded_solid(const EMesh& mesh) {
          !PMP::does_self_intersect(mesh) && PMP::does_bound_a_volume(mesh);
 }
 
-EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop);
+EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop,
+                std::vector<EMesh>* leftovers = nullptr);
 
-/// The building's triangles as an exact, outward-oriented closed surface mesh. Open meshes get
-/// their holes filled (CDT in the hole's plane: for LoD2 that is the missing footprint).
-EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool& repaired,
-                     const std::function<bool()>& should_stop) {
+/// A building's surface as an exact triangle mesh. `solid`: closed, embedded, outward-oriented
+/// (the union of its parts when it had several). Otherwise a closed, consistently oriented
+/// surface that intersects itself: the sweep then covers every triangle (see compute_one).
+struct BuildingSurface {
+  EMesh mesh;
+  bool solid = true;
+};
+
+/// The building's triangles as an exact, closed surface mesh. Open meshes get their holes
+/// filled (CDT in the hole's plane: for LoD2 that is the missing footprint).
+BuildingSurface building_surface(const mapping::CityMesh& mesh, std::uint32_t building,
+                                 bool& repaired, const std::function<bool()>& should_stop) {
   std::vector<EK::Point_3> points;
   std::vector<std::vector<std::size_t>> polygons;
   std::map<std::uint32_t, std::size_t> index;
@@ -106,7 +143,8 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
   PMP::orient_polygon_soup(points, polygons);
   if (!PMP::is_polygon_soup_a_polygon_mesh(polygons))
     throw BuildingFailure{"triangles do not form a manifold surface"};
-  EMesh solid;
+  BuildingSurface out;
+  EMesh& solid = out.mesh;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, solid);
   if (!CGAL::is_valid_polygon_mesh(solid)) throw BuildingFailure{"inconsistent surface mesh"};
 
@@ -125,31 +163,41 @@ EMesh building_solid(const mapping::CityMesh& mesh, std::uint32_t building, bool
   }
   if (PMP::does_self_intersect(solid)) {
     // LoD2 buildings are often several closed parts (wings, a tower) that overlap or interpenetrate:
-    // each part is a valid solid and the building is their union. (A surface that intersects
-    // itself is not repaired: CGAL 5.5's experimental autorefinement was tried and crashed or
-    // dropped parts of buildings; docs/shadow_volumes.md.)
+    // each part is a valid solid and the building is their union. A surface that intersects
+    // itself otherwise is kept as it is (CGAL 5.5's experimental autorefinement was tried and
+    // crashed or dropped parts of buildings; docs/shadow_volumes.md).
     std::vector<EMesh> parts;
     PMP::split_connected_components(solid, parts);
-    if (parts.size() < 2) throw BuildingFailure{"self-intersecting building mesh"};
+    bool all_solid = parts.size() >= 2;
     for (EMesh& part : parts) {
-      if (!CGAL::is_closed(part) || !is_embedded_solid(part))
-        throw BuildingFailure{"self-intersecting building mesh (a part of it intersects itself)"};
-      PMP::orient_to_bound_a_volume(part);
+      if (!all_solid) break;
+      all_solid = CGAL::is_closed(part) && is_embedded_solid(part);
+      if (all_solid) PMP::orient_to_bound_a_volume(part);
     }
-    solid = union_all(std::move(parts), "union of the building's overlapping parts is not manifold",
-                      should_stop);
+    if (!all_solid) {
+      out.solid = false;
+      return out;
+    }
+    try {
+      solid = union_all(std::move(parts), "union of the building's overlapping parts is not manifold",
+                        should_stop);
+    } catch (const BuildingFailure&) {
+      out.solid = false;  // union_all threw before `solid` was assigned: it is the input surface
+      return out;
+    }
     repaired = true;
   }
   if (!PMP::does_bound_a_volume(solid)) throw BuildingFailure{"building mesh bounds no volume"};
   PMP::orient_to_bound_a_volume(solid);
-  return solid;
+  return out;
 }
 
-/// Sweep of a set of faces of `solid` (all back-facing) along -L*s: the faces reversed, their
-/// translates, and a ribbon of quads along the set's boundary. Returns false when that is not
-/// a manifold closed embedded polyhedron (the caller then sweeps per triangle).
+/// Sweep of a set of faces of `solid` (all back-facing, or all front-facing with `front`) along
+/// -L*s: the faces reversed, their translates, and a ribbon of quads along the set's boundary.
+/// Returns false when that is not a manifold closed embedded polyhedron (the caller then sweeps
+/// per triangle).
 bool sweep_faces(const EMesh& solid, const std::vector<EFace>& faces, const EK::Vector_3& shift,
-                 EMesh& out) {
+                 bool front, EMesh& out) {
   out = EMesh();  // Surface_mesh::clear() would also drop the point property
   std::map<EVertex, std::pair<EVertex, EVertex>> copies;  // original -> (top, translated)
   auto vertex_pair = [&](EVertex v) {
@@ -162,8 +210,9 @@ bool sweep_faces(const EMesh& solid, const std::vector<EFace>& faces, const EK::
   };
   std::vector<bool> in_set(solid.number_of_faces() + solid.number_of_removed_faces(), false);
   for (EFace f : faces) in_set[f.idx()] = true;
+  // A front face's sweep lies behind it: every face of the sweep turns the other way round.
   auto add = [&](EVertex a, EVertex b, EVertex c) {
-    return out.add_face(a, b, c) != EMesh::null_face();
+    return (front ? out.add_face(a, c, b) : out.add_face(a, b, c)) != EMesh::null_face();
   };
   for (EFace f : faces) {
     std::array<EVertex, 3> v{};
@@ -198,8 +247,11 @@ void flatten_exact(EMesh& mesh) {
 
 /// Union of closed meshes, added one by one to a running result in the given (breadth-first,
 /// so mostly edge-adjacent) order. A piece whose union with the result would be non-manifold
-/// (it touches it only along an edge or at a vertex) is retried after the others.
-EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop) {
+/// (it touches it only along an edge or at a vertex) is retried after the others. When no
+/// remaining piece can be added: throws BuildingFailure{what}, or with `leftovers` moves them
+/// there and returns the union so far.
+EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<bool()>& should_stop,
+                std::vector<EMesh>* leftovers) {
   if (parts.empty()) return EMesh{};
   std::deque<EMesh> queue(std::make_move_iterator(parts.begin() + 1),
                           std::make_move_iterator(parts.end()));
@@ -213,17 +265,48 @@ EMesh union_all(std::vector<EMesh> parts, const char* what, const std::function<
     // Corefinement returns true for outputs with non-manifold vertices too; such a mesh would
     // violate the next operation's preconditions, so it counts as a failure here.
     // (The union of two embedded solids is embedded; only the halfedge structure needs a check.)
-    if (PMP::corefine_and_compute_union(a, piece, out) && CGAL::is_valid_polygon_mesh(out)) {
+    if (PMP::corefine_and_compute_union(a, piece, out, polled(should_stop)) && CGAL::is_valid_polygon_mesh(out)) {
       flatten_exact(out);
       result = std::move(out);
       failures_in_a_row = 0;
     } else {
-      if (++failures_in_a_row > queue.size())
-        throw BuildingFailure{what};
       queue.push_back(std::move(piece));
+      if (++failures_in_a_row >= queue.size()) {
+        if (!leftovers) throw BuildingFailure{what};
+        leftovers->assign(std::make_move_iterator(queue.begin()), std::make_move_iterator(queue.end()));
+        return result;
+      }
     }
   }
   return result;
+}
+
+using Nef = CGAL::Nef_polyhedron_3<EK>;
+
+/// Union of closed meshes as Nef polyhedra (which represent any polyhedral set, so pieces that
+/// touch only along an edge are fine), in a balanced tree of pairwise unions. For the per-triangle
+/// prisms of a self-intersecting surface this is far faster than corefining them one by one into
+/// a growing mesh: 0.7 s instead of over 60 s on BLDG_0003000b00668b1e (docs/shadow_volumes.md).
+Nef nef_union(const EMesh& first, const std::vector<EMesh>& rest,
+              const std::function<bool()>& should_stop) {
+  std::vector<Nef> level;
+  level.reserve(rest.size() + 1);
+  level.emplace_back(first);
+  for (const EMesh& piece : rest) {
+    poll(should_stop);
+    level.emplace_back(piece);
+  }
+  while (level.size() > 1) {
+    std::vector<Nef> next;
+    next.reserve(level.size() / 2 + 1);
+    for (std::size_t i = 0; i + 1 < level.size(); i += 2) {
+      poll(should_stop);
+      next.push_back(level[i] + level[i + 1]);
+    }
+    if (level.size() % 2 == 1) next.push_back(std::move(level.back()));
+    level = std::move(next);
+  }
+  return std::move(level.front());
 }
 
 /// Splits `faces` into edge-connected subsets, each in breadth-first order.
@@ -285,7 +368,19 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
                          double ground) {
   ShadowVolume result;
   result.building = building;
-  const std::function<bool()>& should_stop = options.should_stop;
+  // The caller's stop request, and the per-building time limit, which counts as a failure.
+  bool out_of_time = false;
+  std::function<bool()> should_stop = options.should_stop;
+  if (std::isfinite(options.building_time_limit_s)) {
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(options.building_time_limit_s));
+    should_stop = [&options, &out_of_time, deadline] {
+      if (options.should_stop && options.should_stop()) return true;
+      out_of_time = std::chrono::steady_clock::now() > deadline;
+      return out_of_time;
+    };
+  }
   const Eigen::Vector3d s = sun_in.normalized();
   result.sun_direction_enu = s;
   result.sun_elevation_rad = std::asin(std::clamp(s.z(), -1.0, 1.0));
@@ -310,7 +405,9 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       result.status = ShadowVolumeStatus::kSunBelowHorizon;
       return result;
     }
-    EMesh solid = building_solid(mesh, building, result.building_repaired, should_stop);
+    BuildingSurface surface = building_surface(mesh, building, result.building_repaired, should_stop);
+    const EMesh& solid = surface.mesh;
+    result.includes_building = !surface.solid;
 
     // Untruncated: long enough for the highest point's shadow to pass below the ground.
     double zmax = -std::numeric_limits<double>::infinity();
@@ -324,22 +421,29 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
     const EK::Vector_3 sun_vec(s.x(), s.y(), s.z());
     const EK::Vector_3 shift = sun_vec * (-result.sweep_length_m);
 
-    // Back faces (exact sign of n.s) whose sweep reaches above the ground.
+    // Faces to sweep (exact sign of n.s), those whose sweep reaches above the ground: of a solid
+    // the back faces, of a self-intersecting surface every face not parallel to s, since there a
+    // segment may meet the surface first from either side. Each class is swept separately.
+    enum Facing : unsigned char { kSkip, kBack, kFront };
     const std::size_t face_slots = solid.number_of_faces() + solid.number_of_removed_faces();
-    std::vector<bool> back(face_slots, false);
+    std::vector<Facing> facing(face_slots, kSkip);
     for (EFace f : solid.faces()) {
       auto h = solid.halfedge(f);
       const auto& a = solid.point(solid.source(h));
       const auto& b = solid.point(solid.target(h));
       const auto& c = solid.point(solid.target(solid.next(h)));
-      bool above = a.z() > ground || b.z() > ground || c.z() > ground;
-      back[f.idx()] = above && CGAL::orientation(a, b, c, a + sun_vec) == CGAL::NEGATIVE;
+      if (!(a.z() > ground || b.z() > ground || c.z() > ground)) continue;
+      const CGAL::Orientation o = CGAL::orientation(a, b, c, a + sun_vec);
+      if (o == CGAL::NEGATIVE) facing[f.idx()] = kBack;
+      else if (o == CGAL::POSITIVE && !surface.solid) facing[f.idx()] = kFront;
     }
-    // Connected patches of back faces (through shared edges), each swept as one polyhedron.
+    // Connected patches of faces of one class (through shared edges), each swept as one polyhedron.
     std::vector<EMesh> sweeps;
     std::vector<bool> seen(face_slots, false);
     for (EFace f0 : solid.faces()) {
-      if (!back[f0.idx()] || seen[f0.idx()]) continue;
+      const Facing cls = facing[f0.idx()];
+      if (cls == kSkip || seen[f0.idx()]) continue;
+      const bool front = cls == kFront;
       poll(should_stop);  // each patch costs an exact self-intersection test
       std::vector<EFace> patch;
       std::deque<EFace> queue{f0};
@@ -350,19 +454,19 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
         patch.push_back(f);
         for (auto h : CGAL::halfedges_around_face(solid.halfedge(f), solid)) {
           EFace g = solid.face(solid.opposite(h));
-          if (g == EMesh::null_face() || !back[g.idx()] || seen[g.idx()]) continue;
+          if (g == EMesh::null_face() || facing[g.idx()] != cls || seen[g.idx()]) continue;
           seen[g.idx()] = true;
           queue.push_back(g);
         }
       }
       EMesh swept;
-      if (sweep_faces(solid, patch, shift, swept)) {
+      if (sweep_faces(solid, patch, shift, front, swept)) {
         sweeps.push_back(std::move(swept));
         continue;
       }
       // The patch folds over along s (typically a raised floor plus walls whose shadow falls
-      // under the building): sweep its downward and its other faces separately, then per
-      // triangle where even those fold.
+      // under the building, or overlapping walls of a self-intersecting surface): sweep its
+      // downward and its other faces separately, then per triangle where even those fold.
       for (bool downward : {true, false}) {
         std::vector<EFace> part;
         for (EFace f : patch) {
@@ -372,12 +476,12 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
           if ((n.z() < 0) == downward) part.push_back(f);
         }
         for (auto& component : connected_subsets(solid, part)) {
-          if (sweep_faces(solid, component, shift, swept)) {
+          if (sweep_faces(solid, component, shift, front, swept)) {
             sweeps.push_back(std::move(swept));
             continue;
           }
           for (EFace f : component) {
-            if (!sweep_faces(solid, {f}, shift, swept))
+            if (!sweep_faces(solid, {f}, shift, front, swept))
               throw BuildingFailure{"degenerate swept prism"};
             sweeps.push_back(std::move(swept));
           }
@@ -388,12 +492,24 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       result.status = ShadowVolumeStatus::kEmpty;
       return result;
     }
-    EMesh shadow = union_all(std::move(sweeps), "union of swept prisms is not manifold", should_stop);
+    // Pieces that only touch the union along an edge or at a vertex stay in `leftovers`; they
+    // are added with Nef polyhedra below. The many folding prisms of a self-intersecting
+    // surface all go that way (nef_union).
+    std::vector<EMesh> leftovers;
+    EMesh shadow;
+    if (surface.solid) {
+      shadow = union_all(std::move(sweeps), "union of swept prisms is not manifold", should_stop,
+                         &leftovers);
+    } else {
+      shadow = std::move(sweeps.front());
+      leftovers.assign(std::make_move_iterator(sweeps.begin() + 1), std::make_move_iterator(sweeps.end()));
+    }
     // Keep z >= ground: intersect with a box whose bottom is the ground plane and whose other
     // sides lie 1 m beyond everything (so they cut nothing).
     EMesh half_space;
     {
       CGAL::Bbox_3 bb = PMP::bbox(shadow);
+      for (const EMesh& piece : leftovers) bb += PMP::bbox(piece);
       const double x0 = bb.xmin() - 1, y0 = bb.ymin() - 1, x1 = bb.xmax() + 1, y1 = bb.ymax() + 1;
       const double z1 = std::max(bb.zmax(), zmax) + 1;
       // Corners: bit 0 -> x, bit 1 -> y, bit 2 -> z; faces as quads, then one soup.
@@ -406,22 +522,28 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       PMP::triangulate_faces(half_space);
       PMP::orient_to_bound_a_volume(half_space);
     }
-    // Intermediate results can touch themselves along an edge in degenerate (axis-aligned)
-    // configurations where the final one does not: try both orders of the two operations.
     EMesh difference;
     bool done = false;
-    for (int order = 0; order < 2 && !done; ++order) {
+    if (leftovers.empty() && !surface.solid) {
+      EMesh a = shadow, c = half_space;
+      poll(should_stop);
+      done = PMP::corefine_and_compute_intersection(a, c, difference, polled(should_stop)) &&
+             CGAL::is_valid_polygon_mesh(difference);
+    }
+    // Intermediate results can touch themselves along an edge in degenerate (axis-aligned)
+    // configurations where the final one does not: try both orders of the two operations.
+    for (int order = 0; order < 2 && !done && leftovers.empty() && surface.solid; ++order) {
       EMesh a = shadow, b = solid, c = half_space, tmp;
       difference = EMesh();  // a failed attempt may leave a partial output behind
       poll(should_stop);
       if (order == 0) {
-        done = PMP::corefine_and_compute_difference(a, b, tmp) && CGAL::is_valid_polygon_mesh(tmp);
+        done = PMP::corefine_and_compute_difference(a, b, tmp, polled(should_stop)) && CGAL::is_valid_polygon_mesh(tmp);
         if (done) poll(should_stop);
-        done = done && PMP::corefine_and_compute_intersection(tmp, c, difference);
+        done = done && PMP::corefine_and_compute_intersection(tmp, c, difference, polled(should_stop));
       } else {
-        done = PMP::corefine_and_compute_intersection(a, c, tmp) && CGAL::is_valid_polygon_mesh(tmp);
+        done = PMP::corefine_and_compute_intersection(a, c, tmp, polled(should_stop)) && CGAL::is_valid_polygon_mesh(tmp);
         if (done) poll(should_stop);
-        done = done && PMP::corefine_and_compute_difference(tmp, b, difference);
+        done = done && PMP::corefine_and_compute_difference(tmp, b, difference, polled(should_stop));
       }
       done = done && CGAL::is_valid_polygon_mesh(difference);
     }
@@ -432,8 +554,10 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       // non-manifold vertices and edges orient_polygon_soup duplicates, so the mesh is closed
       // and valid as a halfedge structure, touching itself where the volume does.
       poll(should_stop);
-      using Nef = CGAL::Nef_polyhedron_3<EK>;
-      Nef nef = ((Nef(shadow) - Nef(solid)) * Nef(half_space)).regularization();
+      Nef nef = nef_union(shadow, leftovers, should_stop);
+      poll(should_stop);
+      if (surface.solid) nef -= Nef(solid);
+      nef = (nef * Nef(half_space)).regularization();
       std::vector<EK::Point_3> points;
       std::vector<std::vector<std::size_t>> polygons;
       CGAL::convert_nef_polyhedron_to_polygon_soup(nef, points, polygons, true);
@@ -442,6 +566,8 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       PMP::polygon_soup_to_polygon_mesh(points, polygons, difference);
       if (!CGAL::is_valid_polygon_mesh(difference) || !CGAL::is_closed(difference))
         throw BuildingFailure{"clipped difference with the building is not a closed surface"};
+      // May touch itself (also where a vertex lies on another face, which the soup's shared
+      // vertices do not show): the rounded mesh's self-intersection test tells.
       result.touches_itself = true;
     }
     if (difference.is_empty() || difference.number_of_faces() == 0) {
@@ -502,7 +628,15 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
             "CGAL check failed: " + e.expression() + " (" + file.substr(file.find_last_of('/') + 1) +
                 ":" + std::to_string(e.line_number()) + ")");
   } catch (const Cancelled&) {
-    abandon(ShadowVolumeStatus::kCancelled, "cancelled");
+    if (out_of_time) {
+      std::ostringstream why;
+      why << "not finished within the limit of " << options.building_time_limit_s
+          << " s per building";
+      if (result.includes_building) why << " (self-intersecting surface, swept face by face)";
+      abandon(ShadowVolumeStatus::kFailed, why.str());
+    } else {
+      abandon(ShadowVolumeStatus::kCancelled, "cancelled");
+    }
   }
   return result;
 }
@@ -514,6 +648,8 @@ ShadowVolume compute_shadow_volume(const mapping::CityMesh& mesh, std::uint32_t 
   check_direction(sun);
   if (!(options.max_length_m > 0))
     throw RangeError("shadow volume: max_length_m must be > 0");
+  if (!(options.building_time_limit_s > 0))
+    throw RangeError("shadow volume: building_time_limit_s must be > 0 seconds");
   if (mesh.triangle_building.size() != mesh.triangles.size())
     throw RangeError("shadow volume: mesh has " + std::to_string(mesh.triangles.size()) +
                      " triangles but " + std::to_string(mesh.triangle_building.size()) +

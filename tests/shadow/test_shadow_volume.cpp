@@ -91,30 +91,50 @@ void expect_valid(const ShadowVolume& v) {
   EXPECT_NEAR(PMP::volume(m), v.volume_m3, 1e-6 * std::max(1.0, v.volume_m3));
 }
 
-/// Brute force, independent of the construction: p (above the ground, outside the building)
-/// is shaded by the building when the segment p + t s, 0 <= t <= L, meets one of its
-/// triangles (CGAL's exact do_intersect). Inside the building: odd number of crossings of an
-/// upward ray (the open floor of a LoD2-like mesh is never crossed going up).
-bool brute_force_shaded(const CityMesh& mesh, std::uint32_t building, const Eigen::Vector3d& p,
-                        const Eigen::Vector3d& s, double length, double ground) {
+/// The building's triangles as CGAL triangles, straight from the CityMesh (no repair).
+std::vector<K::Triangle_3> building_triangles(const CityMesh& mesh, std::uint32_t building) {
+  std::vector<K::Triangle_3> out;
+  auto point = [&](std::uint32_t v) {
+    const Eigen::Vector3d& p = mesh.vertices[v];
+    return K::Point_3(p.x(), p.y(), p.z());
+  };
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+    if (mesh.triangle_building[t] == building)
+      out.emplace_back(point(mesh.triangles[t][0]), point(mesh.triangles[t][1]),
+                       point(mesh.triangles[t][2]));
+  return out;
+}
+
+/// Brute force, independent of the construction: the segment p + t s, 0 <= t <= L, from a
+/// point p at or above the ground meets one of the building's triangles (CGAL's exact
+/// do_intersect). This is the exact point test's own definition of "the building shades p".
+bool segment_hits_building(const CityMesh& mesh, std::uint32_t building, const Eigen::Vector3d& p,
+                           const Eigen::Vector3d& s, double length, double ground) {
   if (p.z() < ground) return false;
-  K::Point_3 q(p.x(), p.y(), p.z());
-  K::Segment_3 ray(q, K::Point_3(p.x() + length * s.x(), p.y() + length * s.y(),
-                                 p.z() + length * s.z()));
-  K::Ray_3 up(q, K::Vector_3(0.0123, 0.0317, 1.0));
-  bool hit = false;
+  K::Segment_3 ray(K::Point_3(p.x(), p.y(), p.z()),
+                   K::Point_3(p.x() + length * s.x(), p.y() + length * s.y(), p.z() + length * s.z()));
+  for (const auto& tri : building_triangles(mesh, building))
+    if (CGAL::do_intersect(ray, tri)) return true;
+  return false;
+}
+
+/// Inside the building: odd number of crossings of an upward ray (the open floor of a
+/// LoD2-like mesh is never crossed going up).
+bool inside_building(const CityMesh& mesh, std::uint32_t building, const Eigen::Vector3d& p) {
+  K::Ray_3 up(K::Point_3(p.x(), p.y(), p.z()), K::Vector_3(0.0123, 0.0317, 1.0));
   int crossings = 0;
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    if (mesh.triangle_building[t] != building) continue;
-    const auto& a = mesh.vertices[mesh.triangles[t][0]];
-    const auto& b = mesh.vertices[mesh.triangles[t][1]];
-    const auto& c = mesh.vertices[mesh.triangles[t][2]];
-    K::Triangle_3 tri(K::Point_3(a.x(), a.y(), a.z()), K::Point_3(b.x(), b.y(), b.z()),
-                      K::Point_3(c.x(), c.y(), c.z()));
-    if (CGAL::do_intersect(ray, tri)) hit = true;
+  for (const auto& tri : building_triangles(mesh, building))
     if (CGAL::do_intersect(up, tri)) ++crossings;
-  }
-  return hit && crossings % 2 == 0;
+  return crossings % 2 == 1;
+}
+
+/// p is in the shadow volume: shaded and outside the building, or, for a volume that includes
+/// its self-intersecting building, shaded.
+bool brute_force_shaded(const CityMesh& mesh, std::uint32_t building, const Eigen::Vector3d& p,
+                        const ShadowVolume& v) {
+  return segment_hits_building(mesh, building, p, v.sun_direction_enu, v.sweep_length_m,
+                               v.ground_z_m) &&
+         (v.includes_building || !inside_building(mesh, building, p));
 }
 
 /// Random points in the volume's bounding box (grown by 2 m): the locator says inside exactly
@@ -135,8 +155,7 @@ void expect_matches_brute_force(const CityMesh& mesh, std::uint32_t building,
     Eigen::Vector3d p(ux(rng), uy(rng), uz(rng));
     if (locator.distance_to_surface(p) < 1e-6) continue;
     bool in = locator.side(p) == VolumeSide::kInside;
-    bool truth = brute_force_shaded(mesh, building, p, v.sun_direction_enu, v.sweep_length_m,
-                                    v.ground_z_m);
+    bool truth = brute_force_shaded(mesh, building, p, v);
     (in ? inside : outside)++;
     if (in != truth) {
       ++mismatches;
@@ -382,11 +401,71 @@ TEST(ShadowVolume, DISABLED_RoundedMeshOfThinSliversStaysValid) {
   }
 }
 
+// A closed box whose roof is a fan round one vertex pulled out through the north wall: a
+// single connected surface that intersects itself, with no well-defined inside to subtract.
+// Its volume must be exactly the set the exact point test shades, the building's inside
+// included.
+TEST(ShadowVolume, SelfIntersectingSurfaceVolumeIsEverythingItsSegmentsMeet) {
+  CityMesh mesh;
+  add_prism(mesh, 0, kSquare, {}, 10);  // walls only: bottom corners 0..3, top corners 4..7
+  const auto centre = static_cast<std::uint32_t>(mesh.vertices.size());
+  mesh.vertices.emplace_back(5, 14, 5);  // the roof fan's centre, outside the wall y = 10
+  for (std::uint32_t i = 0; i < 4; ++i) mesh.triangles.push_back({4 + i, 4 + (i + 1) % 4, centre});
+  mesh.triangles.push_back({0, 2, 1});  // floor, facing down
+  mesh.triangles.push_back({0, 3, 2});
+  mesh.triangle_building.resize(mesh.triangles.size(), 0);
+  for (const auto& sun : {sun_from(0, 50), sun_from(200, 40), sun_from(110, 35)}) {
+    ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun);
+    ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+    EXPECT_TRUE(v.includes_building);
+    ASSERT_TRUE(v.usable());
+    expect_matches_brute_force(mesh, 0, v, 1500, 5);
+  }
+}
+
+// Real LoD2 buildings of the Berlin tile whose surfaces intersect themselves (overlapping walls
+// of one surface), formerly reported without a volume.
+TEST(ShadowVolume, SelfIntersectingBerlinBuildingsMatchBruteForce) {
+  ShadowVolumeOptions options;
+  options.ground_z_m = -0.0033314713924212924;  // the tile's lowest vertex
+  for (const char* name : {"BLDG_000300000023ee16", "BLDG_0003000000250372"}) {
+    SCOPED_TRACE(name);
+    CityMesh mesh = read_building(name);
+    for (const auto& sun : {sun_from(149.3, 58.2), sun_from(110, 40)}) {
+      ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun, options);
+      ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+      EXPECT_TRUE(v.includes_building);
+      ASSERT_TRUE(v.usable());
+      Mesh m = helio::shadow::to_surface_mesh<Mesh>(v);
+      EXPECT_TRUE(CGAL::is_closed(m));
+      EXPECT_NEAR(PMP::volume(m), v.volume_m3, 1e-6 * std::max(1.0, v.volume_m3));
+      expect_matches_brute_force(mesh, 0, v, 400, 13);
+    }
+  }
+}
+
 }  // namespace
 
 namespace {
 
 using helio::shadow::compute_shadow_volume;
+
+/// Options whose stop request turns true at poll n + 1, counting its polls in `calls`.
+ShadowVolumeOptions stopping_after(int& calls, int n) {
+  ShadowVolumeOptions options;
+  options.should_stop = [&calls, n] { return ++calls > n; };
+  return options;
+}
+
+/// Options whose stop request never stops and counts its polls in `polls`.
+ShadowVolumeOptions counting_polls(int& polls) {
+  ShadowVolumeOptions options;
+  options.should_stop = [&polls] {
+    ++polls;
+    return false;
+  };
+  return options;
+}
 
 // should_stop is polled between the exact Boolean steps. Counting the polls of a full run with
 // a request that never stops gives P; a request that turns true at poll n + 1 <= P must abandon
@@ -396,11 +475,7 @@ TEST(ShadowVolume, ShouldStopCancelsBetweenBooleanSteps) {
   add_prism(mesh, 0, kU, kUTris, 10);
   const Eigen::Vector3d sun(2, 0, 1);  // hand volume 2750 m^3 (UShapeNonConvexHandVolumes)
   int polls = 0;
-  ShadowVolumeOptions counting;
-  counting.should_stop = [&] {
-    ++polls;
-    return false;
-  };
+  const ShadowVolumeOptions counting = counting_polls(polls);
   const ShadowVolume full = compute_shadow_volume(mesh, 0, sun, counting);
   expect_valid(full);
   EXPECT_NEAR(full.volume_m3, 2750.0, 1e-6);
@@ -415,8 +490,7 @@ TEST(ShadowVolume, ShouldStopCancelsBetweenBooleanSteps) {
   for (int n : {0, 1, polls / 2, polls - 1}) {
     SCOPED_TRACE("stop at poll " + std::to_string(n + 1) + " of " + std::to_string(polls));
     int calls = 0;
-    ShadowVolumeOptions options;
-    options.should_stop = [&] { return ++calls > n; };
+    const ShadowVolumeOptions options = stopping_after(calls, n);
     const ShadowVolume v = compute_shadow_volume(mesh, 0, sun, options);
     EXPECT_EQ(v.status, ShadowVolumeStatus::kCancelled);
     EXPECT_STREQ(helio::shadow::to_string(v.status), "cancelled");
@@ -453,11 +527,7 @@ TEST(ShadowVolume, BatchStaysCancelledAfterTheFirstCancel) {
   sun.direction_enu = Eigen::Vector3d(0, -1, 1).normalized();
   sun.azimuth_rad = M_PI;
   int first = 0;  // polls that building 0 alone needs
-  ShadowVolumeOptions counting;
-  counting.should_stop = [&] {
-    ++first;
-    return false;
-  };
+  const ShadowVolumeOptions counting = counting_polls(first);
   ASSERT_EQ(compute_shadow_volume(mesh, 0, sun.direction_enu, counting).status,
             ShadowVolumeStatus::kOk);
   int calls = 0;
@@ -483,6 +553,73 @@ TEST(ShadowVolume, BatchStaysCancelledAfterTheFirstCancel) {
   }
   EXPECT_EQ(calls, first + 1);
   EXPECT_EQ(reported, 3u);
+}
+
+// The same on real Berlin buildings: a solid one, whose construction also polls inside its
+// corefinements (CGAL visitor), and a self-intersecting one (Nef unions). Abandoning a step
+// part-way returns cleanly (the sanitizer build checks that nothing leaks) and nothing runs
+// after the first true.
+TEST(ShadowVolume, ShouldStopAbandonsRealBuildingsAnywhere) {
+  for (const char* name : {"BLDG_0003000000250dc0", "BLDG_0003000000250372"}) {
+    SCOPED_TRACE(name);
+    CityMesh mesh = read_building(name);
+    const Eigen::Vector3d sun = sun_from(110, 40);
+    int polls = 0;
+    const ShadowVolumeOptions counting = counting_polls(polls);
+    const ShadowVolume full = compute_shadow_volume(mesh, 0, sun, counting);
+    ASSERT_EQ(full.status, ShadowVolumeStatus::kOk) << full.problem;
+    for (int i = 0; i < 8; ++i) {
+      const int n = i * (polls - 1) / 7;
+      SCOPED_TRACE("stop at poll " + std::to_string(n + 1) + " of " + std::to_string(polls));
+      int calls = 0;
+      const ShadowVolumeOptions options = stopping_after(calls, n);
+      const ShadowVolume v = compute_shadow_volume(mesh, 0, sun, options);
+      EXPECT_EQ(v.status, ShadowVolumeStatus::kCancelled);
+      EXPECT_EQ(calls, n + 1);
+      EXPECT_TRUE(v.triangles.empty());
+    }
+    int calls = 0;
+    ShadowVolumeOptions late;
+    late.should_stop = [&] { return ++calls > polls; };
+    const ShadowVolume v = compute_shadow_volume(mesh, 0, sun, late);
+    EXPECT_EQ(v.status, ShadowVolumeStatus::kOk);
+    // The same exact volume (its vertices can come out in another order from run to run).
+    EXPECT_EQ(v.volume_m3, full.volume_m3);
+    EXPECT_EQ(calls, polls);
+  }
+}
+
+// The per-building time limit fails the building that runs out of time, naming the limit, and
+// the batch goes on (unlike a cancel, which stops the rest). A limit of 1 ns has passed by the
+// first poll; a limit of a day never does.
+TEST(ShadowVolume, BuildingTimeLimitFailsThatBuildingAndTheBatchGoesOn) {
+  CityMesh mesh;
+  add_prism(mesh, 0, kSquare, kSquareTris, 20);
+  Polygon2 shifted = kSquare;
+  for (auto& p : shifted) p[0] += 40;
+  add_prism(mesh, 1, shifted, kSquareTris, 20);
+  helio::shadow::SunPosition sun;
+  sun.direction_enu = Eigen::Vector3d(0, -1, 1).normalized();
+  sun.azimuth_rad = M_PI;
+  ShadowVolumeOptions options;
+  options.building_time_limit_s = 1e-9;
+  const auto out = helio::shadow::compute_shadow_volumes(mesh, sun, helio::shadow::UtcTime{1.7e9},
+                                                         options, {}, {"a", "b"});
+  ASSERT_EQ(out.size(), 2u);
+  for (const auto& v : out) {
+    EXPECT_EQ(v.status, ShadowVolumeStatus::kFailed);
+    EXPECT_NE(v.problem.find("limit of 1e-09 s per building"), std::string::npos) << v.problem;
+    EXPECT_TRUE(v.triangles.empty());
+  }
+  options.building_time_limit_s = 86400;
+  const auto ok = helio::shadow::compute_shadow_volumes(mesh, sun, helio::shadow::UtcTime{1.7e9},
+                                                        options);
+  ASSERT_EQ(ok.size(), 2u);
+  for (const auto& v : ok) EXPECT_NEAR(v.volume_m3, 2000.0, 1e-6);
+  for (double bad : {0.0, -1.0, std::nan("")}) {
+    options.building_time_limit_s = bad;
+    EXPECT_THROW(compute_shadow_volume(mesh, 0, sun.direction_enu, options), helio::RangeError);
+  }
 }
 
 }  // namespace

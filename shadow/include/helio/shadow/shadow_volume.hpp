@@ -7,6 +7,9 @@
 //
 // where (+) is the Minkowski sum with a segment. It is built exactly (CGAL Epeck) as the
 // union of the prisms swept by B's back-facing triangles, clipped at the ground, minus B.
+// A building whose surface intersects itself has no well-defined inside to subtract; its
+// volume is the set the exact point test shades, every point whose sun segment meets one of
+// its triangles, the building included (ShadowVolume::includes_building).
 // See docs/shadow_volumes.md for the method, the measured cost and the limits.
 //
 // CGAL stays out of this header: the result is an indexed triangle mesh in doubles, and
@@ -36,9 +39,14 @@ struct ShadowVolumeOptions {
   /// Maximum shadow length along the ray, metres (> 0). Infinity: untruncated, every shadow
   /// runs down to the ground (finite for a sun above the horizon).
   double max_length_m = std::numeric_limits<double>::infinity();
-  /// Polled between the construction's exact Boolean steps; when it returns true the building
+  /// Polled between the exact Boolean steps and inside each corefinement; when it returns true the building
   /// is abandoned and reported kCancelled (a server's per-request time limit). Empty: never.
   std::function<bool()> should_stop;
+  /// Wall-time limit per building, seconds (> 0). A building not finished by then is kFailed
+  /// with a problem naming the limit, and the next one starts: it bounds what one awkward
+  /// building (a self-intersecting surface with many nearly coplanar faces) costs a whole-city
+  /// run. Checked where should_stop is polled. Infinity: no limit.
+  double building_time_limit_s = std::numeric_limits<double>::infinity();
 };
 
 /// Outcome of one building's construction.
@@ -67,6 +75,11 @@ struct ShadowVolume {
   std::string problem;  ///< Why kFailed (names the building); "cancelled" for kCancelled.
   /// The building mesh was repaired first: open holes filled, or overlapping closed parts unioned.
   bool building_repaired = false;
+  /// The building's surface intersects itself (overlapping walls of one surface, a part that
+  /// intersects itself, parts whose union is not manifold), so it bounds no solid to subtract:
+  /// the volume is then every point above the ground whose segment p + t s, 0 <= t <= L, meets
+  /// one of the building's triangles, the inside of the building included.
+  bool includes_building = false;
 
   /// Closed triangle mesh, local ENU metres, outward-oriented (counter-clockwise from outside).
   std::vector<Eigen::Vector3d> vertices;
