@@ -309,6 +309,27 @@ Nef nef_union(const EMesh& first, const std::vector<EMesh>& rest,
   return std::move(level.front());
 }
 
+/// CGAL 5.5's convert_nef_polyhedron_to_polygon_soup assumes every facet cycle is a chain of
+/// edges (not an isolated loop) of at least three vertices that are not all on one line; on a
+/// facet that breaks this its triangulation reads past an empty queue (it segfaulted on
+/// BLDG_0003000b0037ad43). Checked first, so such a building is reported instead.
+bool triangulable_facets(const Nef& nef) {
+  for (auto f = nef.halffacets_begin(); f != nef.halffacets_end(); ++f) {
+    for (auto c = f->facet_cycles_begin(); c != f->facet_cycles_end(); ++c) {
+      if (!c.is_shalfedge()) return false;
+      Nef::SHalfedge_around_facet_const_circulator start(c), end(start);
+      std::vector<EK::Point_3> cycle;
+      CGAL_For_all(start, end) cycle.push_back(start->source()->center_vertex()->point());
+      if (cycle.size() < 3) return false;
+      bool flat = true;
+      for (std::size_t i = 2; i < cycle.size() && flat; ++i)
+        flat = CGAL::collinear(cycle[0], cycle[1], cycle[i]);
+      if (flat) return false;
+    }
+  }
+  return true;
+}
+
 /// Splits `faces` into edge-connected subsets, each in breadth-first order.
 std::vector<std::vector<EFace>> connected_subsets(const EMesh& mesh, const std::vector<EFace>& faces) {
   std::map<EFace, bool> pending;
@@ -547,73 +568,99 @@ ShadowVolume compute_one(const mapping::CityMesh& mesh, std::uint32_t building,
       }
       done = done && CGAL::is_valid_polygon_mesh(difference);
     }
-    if (!done) {
-      // The result itself can touch itself along an edge or at a vertex (the shadow of a wing
-      // wrapping round a lower part of the same building), which corefinement cannot output.
-      // Nef polyhedra represent any polyhedral set; the boundary comes back as a soup whose
-      // non-manifold vertices and edges orient_polygon_soup duplicates, so the mesh is closed
-      // and valid as a halfedge structure, touching itself where the volume does.
+    // The result itself can touch itself along an edge or at a vertex (the shadow of a wing
+    // wrapping round a lower part of the same building), which corefinement cannot output.
+    // Nef polyhedra represent any polyhedral set; the boundary comes back as a soup whose
+    // non-manifold vertices and edges orient_polygon_soup duplicates, so the mesh is closed
+    // and valid as a halfedge structure, touching itself where the volume does. It may touch
+    // itself (also where a vertex lies on another face, which the soup's shared vertices do
+    // not show): the rounded mesh's self-intersection test tells.
+    auto through_nef = [&] {
       poll(should_stop);
       Nef nef = nef_union(shadow, leftovers, should_stop);
       poll(should_stop);
       if (surface.solid) nef -= Nef(solid);
       nef = (nef * Nef(half_space)).regularization();
+      if (!triangulable_facets(nef))
+        throw BuildingFailure{"the Nef result has a facet CGAL 5.5 cannot triangulate"};
       std::vector<EK::Point_3> points;
       std::vector<std::vector<std::size_t>> polygons;
       CGAL::convert_nef_polyhedron_to_polygon_soup(nef, points, polygons, true);
       PMP::orient_polygon_soup(points, polygons);
-      difference = EMesh();
-      PMP::polygon_soup_to_polygon_mesh(points, polygons, difference);
-      if (!CGAL::is_valid_polygon_mesh(difference) || !CGAL::is_closed(difference))
+      EMesh out;
+      PMP::polygon_soup_to_polygon_mesh(points, polygons, out);
+      if (!CGAL::is_valid_polygon_mesh(out) || !CGAL::is_closed(out))
         throw BuildingFailure{"clipped difference with the building is not a closed surface"};
-      // May touch itself (also where a vertex lies on another face, which the soup's shared
-      // vertices do not show): the rounded mesh's self-intersection test tells.
+      return out;
+    };
+    if (!done) {
+      difference = through_nef();
       result.touches_itself = true;
     }
     if (difference.is_empty() || difference.number_of_faces() == 0) {
       result.status = ShadowVolumeStatus::kEmpty;
       return result;
     }
-    // Exact volume, summed in the exact number type: PMP::volume on Epeck builds one lazy
-    // expression over all faces, whose evaluation recurses as deep as the mesh is large.
-    {
-      using ET = EK::Exact_kernel;
-      ET::FT sum = 0;
-      for (EFace f : difference.faces()) {
-        auto h = difference.halfedge(f);
-        const ET::Point_3 a = CGAL::exact(difference.point(difference.source(h)));
-        const ET::Point_3 b = CGAL::exact(difference.point(difference.target(h)));
-        const ET::Point_3 c = CGAL::exact(difference.point(difference.target(difference.next(h))));
-        sum += CGAL::determinant(a - CGAL::ORIGIN, b - CGAL::ORIGIN, c - CGAL::ORIGIN);
+    // The exact volume, and the mesh rounded once to doubles with the checks of what the
+    // caller gets.
+    auto round_into = [&](const EMesh& exact_mesh, ShadowVolume& out) {
+      out.vertices.clear();
+      out.triangles.clear();
+      // Exact volume, summed in the exact number type: PMP::volume on Epeck builds one lazy
+      // expression over all faces, whose evaluation recurses as deep as the mesh is large.
+      {
+        using ET = EK::Exact_kernel;
+        ET::FT sum = 0;
+        for (EFace f : exact_mesh.faces()) {
+          auto h = exact_mesh.halfedge(f);
+          const ET::Point_3 a = CGAL::exact(exact_mesh.point(exact_mesh.source(h)));
+          const ET::Point_3 b = CGAL::exact(exact_mesh.point(exact_mesh.target(h)));
+          const ET::Point_3 c = CGAL::exact(exact_mesh.point(exact_mesh.target(exact_mesh.next(h))));
+          sum += CGAL::determinant(a - CGAL::ORIGIN, b - CGAL::ORIGIN, c - CGAL::ORIGIN);
+        }
+        out.volume_m3 = CGAL::to_double(sum / 6);
       }
-      result.volume_m3 = CGAL::to_double(sum / 6);
-    }
 
-    // Round once to doubles and check what the caller gets.
-    std::vector<std::uint32_t> ids(difference.number_of_vertices() + difference.number_of_removed_vertices());
-    IMesh rounded;
-    for (EVertex v : difference.vertices()) {
-      const auto& p = difference.point(v);
-      ids[v.idx()] = static_cast<std::uint32_t>(result.vertices.size());
-      result.vertices.emplace_back(CGAL::to_double(p.x()), CGAL::to_double(p.y()),
-                                   CGAL::to_double(p.z()));
-    }
-    for (EFace f : difference.faces()) {
-      mapping::TriangleIndices t{};
-      std::size_t i = 0;
-      for (EVertex v : CGAL::vertices_around_face(difference.halfedge(f), difference)) {
-        // Boolean operations on triangle meshes give triangles; guard anyway rather than
-        // write past the array.
-        if (i == 3) throw BuildingFailure{"non-triangular face in the result"};
-        t[i++] = ids[v.idx()];
+      // Round once to doubles and check what the caller gets.
+      std::vector<std::uint32_t> ids(exact_mesh.number_of_vertices() + exact_mesh.number_of_removed_vertices());
+      IMesh rounded;
+      for (EVertex v : exact_mesh.vertices()) {
+        const auto& p = exact_mesh.point(v);
+        ids[v.idx()] = static_cast<std::uint32_t>(out.vertices.size());
+        out.vertices.emplace_back(CGAL::to_double(p.x()), CGAL::to_double(p.y()),
+                                     CGAL::to_double(p.z()));
       }
-      if (i != 3) throw BuildingFailure{"degenerate face in the result"};
-      result.triangles.push_back(t);
+      for (EFace f : exact_mesh.faces()) {
+        mapping::TriangleIndices t{};
+        std::size_t i = 0;
+        for (EVertex v : CGAL::vertices_around_face(exact_mesh.halfedge(f), exact_mesh)) {
+          // Boolean operations on triangle meshes give triangles; guard anyway rather than
+          // write past the array.
+          if (i == 3) throw BuildingFailure{"non-triangular face in the result"};
+          t[i++] = ids[v.idx()];
+        }
+        if (i != 3) throw BuildingFailure{"degenerate face in the result"};
+        out.triangles.push_back(t);
+      }
+      rounded = to_surface_mesh<IMesh>(out);
+      out.closed = rounded.number_of_faces() == out.triangles.size() && CGAL::is_closed(rounded);
+      out.self_intersecting = PMP::does_self_intersect(rounded);
+      out.bounds_volume = out.closed && !out.self_intersecting && PMP::does_bound_a_volume(rounded);
+      out.status = ShadowVolumeStatus::kOk;
+    };
+    round_into(difference, result);
+    if (!result.valid() && !result.touches_itself) {
+      // Rounding to doubles made thin slivers of corefinement's output intersect. Nef
+      // polyhedra merge coplanar faces into whole facets before triangulating them, which
+      // leaves fewer slivers: the same exact set, re-triangulated, is kept if it passes.
+      ShadowVolume retry = result;
+      try {
+        round_into(through_nef(), retry);
+        if (retry.valid()) result = std::move(retry);
+      } catch (const BuildingFailure&) {
+        // Keep the corefinement result; valid() reports its rounding.
+      }
     }
-    rounded = to_surface_mesh<IMesh>(result);
-    result.closed = rounded.number_of_faces() == result.triangles.size() && CGAL::is_closed(rounded);
-    result.self_intersecting = PMP::does_self_intersect(rounded);
-    result.bounds_volume = result.closed && !result.self_intersecting && PMP::does_bound_a_volume(rounded);
     result.status = ShadowVolumeStatus::kOk;
   } catch (const BuildingFailure& failure) {
     result.status = ShadowVolumeStatus::kFailed;

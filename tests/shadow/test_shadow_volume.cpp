@@ -391,6 +391,20 @@ TEST(ShadowVolume, FormerlyCrashingBerlinBuildingsMatchBruteForce) {
   }
 }
 
+// The same building goes through the Nef retry for its slivers, whose conversion back to a
+// mesh (CGAL 5.5's convert_nef_polyhedron_to_polygon_soup) segfaulted on one of its facets.
+// Now that facet is detected first: the corefinement result is kept and reported as it is.
+TEST(ShadowVolume, ThinSliverBuildingIsReportedWithoutCrashing) {
+  CityMesh mesh = read_building("BLDG_0003000b0037ad43");
+  for (const auto& sun : {sun_from(110, 40), sun_from(180, 14)}) {
+    ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun);
+    ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+    EXPECT_TRUE(v.closed);
+    EXPECT_GT(v.volume_m3, 0.0);
+    EXPECT_EQ(v.valid(), !v.self_intersecting);
+  }
+}
+
 // Known defect (docs/shadow_volumes.md): the exact result is valid, but rounding its vertices
 // to doubles makes thin slivers of this building's volume self-intersect.
 TEST(ShadowVolume, DISABLED_RoundedMeshOfThinSliversStaysValid) {
