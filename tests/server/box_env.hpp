@@ -19,6 +19,54 @@
 
 namespace helio::server::test {
 
+/// A gate that environment calls can be held at: while it is closed, hold() blocks (at most
+/// 20 s) until it opens; the test counts the calls held now and those ever held.
+class Gate {
+ public:
+  void close() {
+    std::lock_guard l(m_);
+    closed_ = true;
+  }
+  void open() {
+    {
+      std::lock_guard l(m_);
+      closed_ = false;
+    }
+    cv_.notify_all();
+  }
+  void hold() {
+    std::unique_lock l(m_);
+    if (!closed_) return;
+    ++inside_;
+    ++entered_;
+    cv_.notify_all();
+    cv_.wait_for(l, std::chrono::seconds(20), [&] { return !closed_; });
+    --inside_;
+    cv_.notify_all();
+  }
+  /// Waits (at most `limit`) until exactly n calls are held.
+  bool wait_inside(int n, std::chrono::milliseconds limit = std::chrono::seconds(10)) const {
+    std::unique_lock l(m_);
+    return cv_.wait_for(l, limit, [&] { return inside_ == n; });
+  }
+  /// Waits (at most `limit`) until a call has been held.
+  bool wait_entered(std::chrono::milliseconds limit) const {
+    std::unique_lock l(m_);
+    return cv_.wait_for(l, limit, [&] { return entered_ > 0; });
+  }
+  int inside() const {
+    std::lock_guard l(m_);
+    return inside_;
+  }
+
+ private:
+  mutable std::mutex m_;
+  mutable std::condition_variable cv_;
+  bool closed_ = false;
+  int inside_ = 0;
+  int entered_ = 0;
+};
+
 class BoxEnv final : public shadow::Environment {
  public:
   static constexpr double kClearanceCap = 50.0;
@@ -67,36 +115,15 @@ class BoxEnv final : public shadow::Environment {
     return false;
   }
 
-  // --- gate ---
-  void close_gate() {
-    std::lock_guard l(m_);
-    gated_ = true;
-  }
-  void open_gate() {
-    {
-      std::lock_guard l(m_);
-      gated_ = false;
-    }
-    cv_.notify_all();
-  }
-  /// Waits (bounded) until a call is blocked at the gate.
-  bool wait_entered(std::chrono::milliseconds limit) const {
-    std::unique_lock l(m_);
-    return cv_.wait_for(l, limit, [&] { return entered_ > 0; });
-  }
+  // --- gate (sunlit() blocks while it is closed) ---
+  void close_gate() { gate_.close(); }
+  void open_gate() { gate_.open(); }
+  /// Waits (bounded) until a call has been blocked at the gate.
+  bool wait_entered(std::chrono::milliseconds limit) const { return gate_.wait_entered(limit); }
 
  private:
-  void wait_gate() const {
-    std::unique_lock l(m_);
-    if (!gated_) return;
-    ++entered_;
-    cv_.notify_all();
-    cv_.wait_for(l, std::chrono::seconds(10), [&] { return !gated_; });
-  }
-  mutable std::mutex m_;
-  mutable std::condition_variable cv_;
-  bool gated_ = false;
-  mutable int entered_ = 0;
+  void wait_gate() const { gate_.hold(); }
+  mutable Gate gate_;
 };
 
 }  // namespace helio::server::test

@@ -65,44 +65,18 @@ class SunGatedEnv final : public shadow::Environment {
     return box_.sun(t);
   }
 
-  void close_gate() {
-    std::lock_guard l(m_);
-    gated_ = true;
-  }
-  void open_gate() {
-    {
-      std::lock_guard l(m_);
-      gated_ = false;
-    }
-    cv_.notify_all();
-  }
+  void close_gate() { gate_.close(); }
+  void open_gate() { gate_.open(); }
   /// Waits (at most 10 s) until exactly n calls are blocked at the gate.
-  bool wait_inside(int n) const {
-    std::unique_lock l(m_);
-    return cv_.wait_for(l, std::chrono::seconds(10), [&] { return inside_ == n; });
-  }
-  int inside() const {
-    std::lock_guard l(m_);
-    return inside_;
-  }
+  bool wait_inside(int n) const { return gate_.wait_inside(n); }
+  int inside() const { return gate_.inside(); }
   const BoxEnv& box() const { return box_; }
 
  private:
-  void hold() const {
-    std::unique_lock l(m_);
-    if (!gated_) return;
-    ++inside_;
-    cv_.notify_all();
-    cv_.wait_for(l, std::chrono::seconds(20), [&] { return !gated_; });
-    --inside_;
-    cv_.notify_all();
-  }
+  void hold() const { gate_.hold(); }
   BoxEnv box_;
   mutable std::atomic<bool> clearance_ready_{true};
-  mutable std::mutex m_;
-  mutable std::condition_variable cv_;
-  bool gated_ = false;
-  mutable int inside_ = 0;
+  mutable test::Gate gate_;
 };
 
 /// A running server over the box city with two workers unless `o` says otherwise.
@@ -113,6 +87,18 @@ struct SlowServer : test::RunningServer {
     if (o.workers == 0) o.workers = 2;
     return o;
   }
+};
+
+/// A started server over the box city that the test stops itself (RunningServer stops on
+/// destruction only).
+struct StoppableServer {
+  StoppableServer(const shadow::Environment& env, const ServerOptions& o)
+      : server(env, o, std::nullopt, CityServices{test::box_city()}) {
+    port = server.listen_tcp("127.0.0.1", 0);
+    server.start();
+  }
+  Server server;
+  std::uint16_t port = 0;
 };
 
 ServerOptions with_limit(double seconds) {
@@ -345,12 +331,9 @@ TEST(SlowRequests, StopAnswersTheSlowRequestInFlightThenEnds) {
   ServerOptions o = with_limit(60);
   o.threads = 2;
   o.workers = 1;
-  CityServices cs;
-  cs.bundle = test::box_city();
-  Server server(env, o, std::nullopt, cs);
-  const auto port = server.listen_tcp("127.0.0.1", 0);
-  server.start();
-  LineClient busy(port, 30.0);
+  StoppableServer stoppable(env, o);
+  Server& server = stoppable.server;
+  LineClient busy(stoppable.port, 30.0);
   env.close_gate();
   busy.send_json(shadow_volume(1));
   ASSERT_TRUE(env.wait_inside(1));
@@ -369,12 +352,9 @@ TEST(SlowRequests, StopCutsASlowRequestPastTheDrainTimeout) {
   ServerOptions o = with_limit(60);
   o.workers = 1;
   o.drain_timeout_s = 0.2;
-  CityServices cs;
-  cs.bundle = test::box_city();
-  Server server(env, o, std::nullopt, cs);
-  const auto port = server.listen_tcp("127.0.0.1", 0);
-  server.start();
-  LineClient busy(port, 30.0);
+  StoppableServer stoppable(env, o);
+  Server& server = stoppable.server;
+  LineClient busy(stoppable.port, 30.0);
   env.close_gate();
   busy.send_json(shadow_volume(1));
   ASSERT_TRUE(env.wait_inside(1));
