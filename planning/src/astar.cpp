@@ -17,10 +17,86 @@ constexpr double kSqrt2 = 1.4142135623730951, kSqrt3 = 1.7320508075688772;
 
 /// Length in cells of a path with n[0] straight, n[1] face-diagonal and n[2] cube-diagonal
 /// moves. Always evaluated in this one order, so paths with the same counts get bit-identical
-/// lengths whatever order their moves came in; that makes ties in f exact (see search()).
+/// lengths whatever order their moves came in; that makes ties in f exact (see octile_f()).
 /// (No -ffp-contract surprise: the build targets baseline x86-64, which has no FMA.)
 inline double path_cells(std::uint32_t n0, std::uint32_t n1, std::uint32_t n2) {
   return double(n0) + double(n1) * kSqrt2 + double(n2) * kSqrt3;
+}
+
+/// g in move counts (straight, face-diagonal, cube-diagonal); see the header.
+using MoveCounts = std::array<std::uint32_t, 3>;
+
+constexpr std::uint32_t kAllMoves = (1u << 26) - 1;
+
+/// The 26 moves as the inner loop reads them, for one lattice.
+struct MoveTable {
+  std::array<std::int64_t, 26> off{};  // flat index step
+  std::array<int, 26> dx{}, dy{}, dz{};
+  std::array<int, 26> kind{};  // 0 straight, 1 face diagonal, 2 cube diagonal
+  // within[d]: the moves whose non-zero components are a subset of d's, with d's signs (d
+  // itself included). The canonical successors after arriving by d, diagonal first.
+  std::array<std::uint32_t, 26> within{};
+  // Flat index steps to the 9 rows (dy, dz) in -1..1 around a node, for prefetching.
+  std::array<std::int64_t, 9> row_offsets{};
+};
+
+MoveTable make_move_table(const Lattice& lat) {
+  MoveTable t;
+  for (int m = 0; m < 26; ++m) {
+    t.off[m] = lat.offset(m);
+    const Move& mv = lattice_moves()[m];
+    t.dx[m] = mv.dx;
+    t.dy[m] = mv.dy;
+    t.dz[m] = mv.dz;
+    t.kind[m] = std::abs(mv.dx) + std::abs(mv.dy) + std::abs(mv.dz) - 1;
+  }
+  for (int d = 0; d < 26; ++d)
+    for (int e = 0; e < 26; ++e) {
+      const Move& a = lattice_moves()[d];
+      const Move& b = lattice_moves()[e];
+      if ((b.dx == 0 || b.dx == a.dx) && (b.dy == 0 || b.dy == a.dy) && (b.dz == 0 || b.dz == a.dz))
+        t.within[d] |= 1u << e;
+    }
+  const std::int64_t nx = lat.nx(), ny = lat.ny();
+  for (int dz = -1, i = 0; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy) t.row_offsets[i++] = (std::int64_t(dz) * ny + dy) * nx;
+  return t;
+}
+
+/// f = g + w h in cells, for g = n and the goal at (dx, dy, dz) cells away. The octile
+/// heuristic is itself a move count (c cube diagonals, b - c face diagonals, a - b straight
+/// moves for sorted |d| = a >= b >= c), so for w = 1 f is path_cells() of summed counts and two
+/// nodes with equal f as real numbers get equal doubles: ties are exact, and the queue's
+/// deeper-first rule among them is well defined.
+inline double octile_f(const MoveCounts& n, int dx, int dy, int dz, double w) {
+  int a = dx < 0 ? -dx : dx, b = dy < 0 ? -dy : dy, c = dz < 0 ? -dz : dz;
+  if (a < b) std::swap(a, b);
+  if (b < c) std::swap(b, c);
+  if (a < b) std::swap(a, b);
+  const auto h0 = std::uint32_t(a - b), h1 = std::uint32_t(b - c), h2 = std::uint32_t(c);
+  if (w == 1.0) return path_cells(n[0] + h0, n[1] + h1, n[2] + h2);
+  return path_cells(n[0], n[1], n[2]) + w * path_cells(h0, h1, h2);
+}
+
+/// For a node whose 26 neighbours are all free (so the whole 3x3x3 cube is), the canonical
+/// successors of its optimal incoming moves `in` (see the header).
+inline std::uint32_t canonical_successors(std::uint32_t in, const MoveTable& t) {
+  std::uint32_t out = 0;
+  for (; in; in &= in - 1) out |= t.within[std::countr_zero(in)];
+  return out;
+}
+
+/// The path from s to goal, following each node's recorded incoming move backwards.
+std::vector<std::uint32_t> trace_back(std::uint32_t s, std::uint32_t goal,
+                                      const std::uint8_t* parent, const MoveTable& t) {
+  std::vector<std::uint32_t> nodes;
+  for (std::uint32_t v = goal;;
+       v = static_cast<std::uint32_t>(std::int64_t(v) - t.off[parent[v]])) {
+    nodes.push_back(v);
+    if (v == s) break;
+  }
+  std::reverse(nodes.begin(), nodes.end());
+  return nodes;
 }
 
 /// A queue entry: f and g in cells, the node.
@@ -146,56 +222,25 @@ GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind que
   return search(s, g, max_expansions, w, q);
 }
 
-template <class Queue>
-GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::size_t max_expansions,
-                                    double w, Queue& q) {
-  GridPath out;
-  if (s >= lat_.size() || goal >= lat_.size() || !lat_.free(s) || !lat_.free(goal)) return out;
+std::uint8_t ShortestPathSearch::begin_generation() {
   if (gen_ >= 127) {
     std::fill(state_.begin(), state_.end(), std::uint8_t{0});
     gen_ = 0;
   }
   ++gen_;
-  const std::uint8_t open = static_cast<std::uint8_t>(2 * gen_), closed = open + 1;
-  const int nx = lat_.nx(), ny = lat_.ny();
+  return static_cast<std::uint8_t>(2 * gen_);
+}
+
+template <class Queue>
+GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::size_t max_expansions,
+                                    double w, Queue& q) {
+  GridPath out;
+  if (s >= lat_.size() || goal >= lat_.size() || !lat_.free(s) || !lat_.free(goal)) return out;
+  const std::uint8_t open = begin_generation(), closed = open + 1;
+  const MoveTable mt = make_move_table(lat_);
+  const std::uint32_t nx = static_cast<std::uint32_t>(lat_.nx());
+  const std::uint32_t ny = static_cast<std::uint32_t>(lat_.ny());
   const auto gc = lat_.coords(goal);
-  std::array<std::int64_t, 26> off{};
-  std::array<int, 26> mdx{}, mdy{}, mdz{}, kind{};
-  for (int m = 0; m < 26; ++m) {
-    off[m] = lat_.offset(m);
-    const Move& mv = lattice_moves()[m];
-    mdx[m] = mv.dx;
-    mdy[m] = mv.dy;
-    mdz[m] = mv.dz;
-    kind[m] = std::abs(mv.dx) + std::abs(mv.dy) + std::abs(mv.dz) - 1;  // 0, 1, 2
-  }
-  // within[d]: the moves whose non-zero components are a subset of d's, with d's signs (d
-  // itself included). The canonical successors after arriving by d, diagonal first.
-  std::array<std::uint32_t, 26> within{};
-  for (int d = 0; d < 26; ++d)
-    for (int e = 0; e < 26; ++e) {
-      const Move& a = lattice_moves()[d];
-      const Move& b = lattice_moves()[e];
-      if ((b.dx == 0 || b.dx == a.dx) && (b.dy == 0 || b.dy == a.dy) && (b.dz == 0 || b.dz == a.dz))
-        within[d] |= 1u << e;
-    }
-  constexpr std::uint32_t kAllMoves = (1u << 26) - 1;
-  std::array<std::int64_t, 9> row_offsets{};
-  for (int dz = -1, i = 0; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy) row_offsets[i++] = (std::int64_t(dz) * ny + dy) * nx;
-  // f = g + w h in cells. The octile heuristic is itself a move count (c cube diagonals,
-  // b - c face diagonals, a - b straight moves for sorted |d| = a >= b >= c), so for w = 1
-  // f is path_cells() of summed counts and two nodes with equal f as real numbers get equal
-  // doubles: ties are exact, and the queue's deeper-first rule among them is well defined.
-  auto f_of = [w](const MoveCounts& n, int dx, int dy, int dz) {
-    int a = dx < 0 ? -dx : dx, b = dy < 0 ? -dy : dy, c = dz < 0 ? -dz : dz;
-    if (a < b) std::swap(a, b);
-    if (b < c) std::swap(b, c);
-    if (a < b) std::swap(a, b);
-    const auto h0 = std::uint32_t(a - b), h1 = std::uint32_t(b - c), h2 = std::uint32_t(c);
-    if (w == 1.0) return path_cells(n[0] + h0, n[1] + h1, n[2] + h2);
-    return path_cells(n[0], n[1], n[2]) + w * path_cells(h0, h1, h2);
-  };
   MoveCounts* counts = counts_.data();
   std::uint32_t* dirs = dirs_.data();
   std::uint8_t* state = state_.data();
@@ -205,14 +250,14 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
   state[s] = open;
   {
     const auto sc = lat_.coords(s);
-    q.push(f_of(counts[s], gc.x() - sc.x(), gc.y() - sc.y(), gc.z() - sc.z()), 0.0, s);
+    q.push(octile_f(counts[s], gc.x() - sc.x(), gc.y() - sc.y(), gc.z() - sc.z(), w), 0.0, s);
   }
   while (!q.empty()) {
     const std::uint32_t u = q.pop();
     if (state[u] == closed) continue;  // a stale queue entry (the node was improved later)
     // The 26 neighbours lie in 9 rows (dy, dz) of the flat arrays, far apart in memory: start
     // loading those cache lines now rather than miss on each neighbour in turn.
-    for (std::int64_t row : row_offsets) {
+    for (std::int64_t row : mt.row_offsets) {
       __builtin_prefetch(state + (std::int64_t(u) + row), 1);
       __builtin_prefetch(counts + (std::int64_t(u) + row), 1);
     }
@@ -227,28 +272,21 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
       break;
     }
     const MoveCounts nu = counts[u];
-    const int ui = static_cast<int>(u % static_cast<std::uint32_t>(nx));
-    const std::uint32_t rest = u / static_cast<std::uint32_t>(nx);
-    const int uj = static_cast<int>(rest % static_cast<std::uint32_t>(ny));
-    const int uk = static_cast<int>(rest / static_cast<std::uint32_t>(ny));
-    const int gx = gc.x() - ui, gy = gc.y() - uj, gz = gc.z() - uk;
+    const int gx = gc.x() - static_cast<int>(u % nx);
+    const int gy = gc.y() - static_cast<int>(u / nx % ny);
+    const int gz = gc.z() - static_cast<int>(u / nx / ny);
     std::uint32_t mask = lat_.move_mask(u);
-    if (prune_ && mask == kAllMoves && dirs[u] != 0) {
-      // All 26 neighbours free (so the whole 3x3x3 cube is): keep only the canonical
-      // successors of the node's optimal incoming moves (see the header).
-      std::uint32_t canonical = 0;
-      for (std::uint32_t in = dirs[u]; in; in &= in - 1) canonical |= within[std::countr_zero(in)];
-      mask = canonical;
-    }
+    if (prune_ && mask == kAllMoves && dirs[u] != 0) mask = canonical_successors(dirs[u], mt);
     out.generated += static_cast<std::size_t>(std::popcount(mask));
+    // Relax each successor v = u + move m; equal move counts record another optimal way in.
     while (mask) {
       const int m = std::countr_zero(mask);
       mask &= mask - 1;
-      const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + off[m]);
+      const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + mt.off[m]);
       const std::uint8_t sv = state[v];
       if (sv == closed) continue;
       MoveCounts nv = nu;
-      ++nv[static_cast<std::size_t>(kind[m])];
+      ++nv[static_cast<std::size_t>(mt.kind[m])];
       const double ng = path_cells(nv[0], nv[1], nv[2]);
       if (sv == open) {
         if (nv == counts[v]) {  // an equally short way in (exact: same move counts)
@@ -261,18 +299,13 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
       dirs[v] = 1u << m;
       state[v] = open;
       parent[v] = static_cast<std::uint8_t>(m);
-      q.push(f_of(nv, gx - mdx[m], gy - mdy[m], gz - mdz[m]), ng, v);
+      q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w), ng, v);
     }
   }
   if (out.found) {
     const MoveCounts& n = counts[goal];
     out.cost_m = path_cells(n[0], n[1], n[2]) * lat_.resolution();
-    for (std::uint32_t v = goal;;
-         v = static_cast<std::uint32_t>(std::int64_t(v) - off[parent[v]])) {
-      out.nodes.push_back(v);
-      if (v == s) break;
-    }
-    std::reverse(out.nodes.begin(), out.nodes.end());
+    out.nodes = trace_back(s, goal, parent, mt);
   }
   return out;
 }

@@ -126,18 +126,21 @@ struct Label {
   std::uint64_t key;
 };
 
+/// The wall-clock limit of one search (EnergySearchConfig::max_planning_time_s), started when
+/// the search starts, so that its setup counts too.
 class Clock {
  public:
   explicit Clock(double limit_s) : limit_s_(limit_s), t0_(std::chrono::steady_clock::now()) {}
-  bool expired() {
-    if ((++n_ & 4095) != 0) return false;
+  /// Checked at every expansion: reading the steady clock (tens of ns) is small next to an
+  /// expansion's up to 26 solar-power look-ups, and a check sampled every N expansions let
+  /// searches shorter than N ignore the limit (a 1 us limit still gave Found).
+  bool expired() const {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() > limit_s_;
   }
 
  private:
   double limit_s_;
   std::chrono::steady_clock::time_point t0_;
-  std::size_t n_ = 0;
 };
 
 LabelPath reconstruct(const std::vector<Label>& labels, std::uint32_t last) {
@@ -152,6 +155,24 @@ LabelPath reconstruct(const std::vector<Label>& labels, std::uint32_t last) {
   std::reverse(out.times_s.begin(), out.times_s.end());
   std::reverse(out.battery_j.begin(), out.battery_j.end());
   return out;
+}
+
+/// A search that stopped without an answer: `outcome` after `expanded` pops and `labels` labels.
+LabelPath stopped(SearchOutcome outcome, std::size_t expanded, std::size_t labels) {
+  LabelPath out;
+  out.outcome = outcome;
+  out.expanded = expanded;
+  out.labels = labels;
+  return out;
+}
+
+/// The result of a finished search: the path to label `last`, or NoFeasiblePath when kNone.
+LabelPath finished(const std::vector<Label>& labels, std::uint32_t last, std::size_t expanded) {
+  if (last == kNone) return stopped(SearchOutcome::NoFeasiblePath, expanded, labels.size());
+  auto path = reconstruct(labels, last);
+  path.expanded = expanded;
+  path.labels = labels.size();
+  return path;
 }
 
 double resolved_horizon(const EnergySearchConfig& c) {
@@ -203,88 +224,99 @@ double time_lower_bound_s(const Lattice& lat, const VehicleParams& p, std::uint3
 
 namespace {
 
+/// A* lower bound on the energy still to spend (Hart, Nilsson & Raphael 1968), when no move can
+/// gain: h(v) = max(0, k_h * H(v) + k_z * (z_g - z_v)) with H the 2D octile distance to the
+/// goal. It is consistent when every move m costs at least k_h * dh_m + k_z * dz_m in full sun
+/// (H changes by at most dh_m per move): k_h is the least cost per metre of a level move and
+/// k_z a slope that fits every climbing and descending move under that bound. Descents are
+/// cheaper than cruise, so one cost per metre for all moves would be a weak bound (it was:
+/// the whole Berlin lattice was expanded). With k_h = 0 it is 0 (Dijkstra).
+class EnergyBound {
+ public:
+  EnergyBound(const Lattice& lat, const EdgeModel& em, const VehicleParams& p, std::uint32_t g)
+      : lat_(lat), goal_cell_(lat.coords(g)) {
+    // Edges can gain energy only if harvest can exceed consumption on some move.
+    gains_possible_ = p.solar_source != SolarSource::Constant;
+    std::array<double, 26> least{}, move_dh{}, move_dz{};
+    for (int m = 0; m < 26; ++m) {
+      const auto& mv = lattice_moves()[m];
+      move_dh[m] = std::sqrt(double(mv.dx * mv.dx + mv.dy * mv.dy)) * lat.resolution();
+      move_dz[m] = mv.dz * lat.resolution();
+      least[m] = segment_cost(p, move_dh[m], move_dz[m]).consumed_j -
+                 em.tau(m) * p.constant_solar_power_w();
+      if (least[m] < 0) gains_possible_ = true;
+    }
+    for (int m = 0; m < 26; ++m)
+      if (move_dz[m] == 0) k_h_ = std::min(k_h_, least[m] / move_dh[m]);
+    double z_lo = -kInf, z_hi = kInf;
+    for (int m = 0; m < 26; ++m) {
+      if (move_dz[m] == 0) continue;
+      const double slope = (least[m] - k_h_ * move_dh[m]) / move_dz[m];
+      if (move_dz[m] > 0)
+        z_hi = std::min(z_hi, slope);
+      else
+        z_lo = std::max(z_lo, slope);
+    }
+    if (gains_possible_ || !(k_h_ > 0) || z_lo > z_hi)
+      k_h_ = 0;  // no usable bound: Dijkstra (label-correcting with gains)
+    else
+      k_z_ = std::clamp(0.0, z_lo, z_hi);
+  }
+
+  /// Whether some move can gain energy (then the search is label-correcting, and h = 0).
+  bool gains_possible() const { return gains_possible_; }
+
+  double operator()(std::uint32_t v) const {
+    if (k_h_ == 0) return 0.0;
+    const Eigen::Vector3i d = goal_cell_ - lat_.coords(v);
+    const int ax = std::abs(d.x()), ay = std::abs(d.y());
+    const double octile_2d = std::max(ax, ay) + (std::sqrt(2.0) - 1) * std::min(ax, ay);
+    return std::max(0.0, lat_.resolution() * (k_h_ * octile_2d + k_z_ * d.z()));
+  }
+
+ private:
+  const Lattice& lat_;
+  Eigen::Vector3i goal_cell_;
+  bool gains_possible_ = false;
+  double k_h_ = kInf, k_z_ = 0;
+};
+
+/// Static-time energy-optimal search: one best battery per node, max (battery - h) first. With
+/// non-negative net costs this is Dijkstra/A* for the monotone, non-increasing edge functions
+/// b -> min(cap, b - c): the first pop of the goal is optimal. With gains it is a
+/// label-correcting search: a node is re-expanded whenever its battery strictly improves;
+/// battery values are bounded by the capacity.
 LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& env, std::uint32_t s,
                                 std::uint32_t g, const EnergySearchConfig& c) {
+  const Clock clock(c.max_planning_time_s);
   EdgeModel em(lat, env, c);
   const auto& p = c.vehicle;
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
-  // Edges can gain energy only if harvest can exceed consumption on some move.
-  bool gains_possible = p.solar_source != SolarSource::Constant;
-  // A* lower bound on the energy still to spend (Hart, Nilsson & Raphael 1968), when no move can
-  // gain: h(v) = max(0, k_h * H(v) + k_z * (z_g - z_v)) with H the 2D octile distance to the
-  // goal. It is consistent when every move m costs at least k_h * dh_m + k_z * dz_m in full sun
-  // (H changes by at most dh_m per move): k_h is the least cost per metre of a level move and
-  // k_z a slope that fits every climbing and descending move under that bound. Descents are
-  // cheaper than cruise, so one cost per metre for all moves would be a weak bound (it was:
-  // the whole Berlin lattice was expanded). Max (battery - h) first; the first pop of the goal
-  // is optimal.
-  std::array<double, 26> least{}, move_dh{}, move_dz{};
-  for (int m = 0; m < 26; ++m) {
-    const auto& mv = lattice_moves()[m];
-    move_dh[m] = std::sqrt(double(mv.dx * mv.dx + mv.dy * mv.dy)) * lat.resolution();
-    move_dz[m] = mv.dz * lat.resolution();
-    least[m] =
-        segment_cost(p, move_dh[m], move_dz[m]).consumed_j - em.tau(m) * p.constant_solar_power_w();
-    if (least[m] < 0) gains_possible = true;
-  }
-  double k_h = kInf, k_z = 0;
-  for (int m = 0; m < 26; ++m)
-    if (move_dz[m] == 0) k_h = std::min(k_h, least[m] / move_dh[m]);
-  double z_lo = -kInf, z_hi = kInf;
-  for (int m = 0; m < 26; ++m) {
-    if (move_dz[m] == 0) continue;
-    const double slope = (least[m] - k_h * move_dh[m]) / move_dz[m];
-    if (move_dz[m] > 0)
-      z_hi = std::min(z_hi, slope);
-    else
-      z_lo = std::max(z_lo, slope);
-  }
-  if (gains_possible || !(k_h > 0) || z_lo > z_hi) {
-    k_h = 0;  // no usable bound: Dijkstra (label-correcting with gains)
-  } else {
-    k_z = std::clamp(0.0, z_lo, z_hi);
-  }
-  const Eigen::Vector3i goal_cell = lat.coords(g);
-  auto h = [&](std::uint32_t v) {
-    if (k_h == 0) return 0.0;
-    const Eigen::Vector3i d = goal_cell - lat.coords(v);
-    const int ax = std::abs(d.x()), ay = std::abs(d.y());
-    const double octile_2d = std::max(ax, ay) + (std::sqrt(2.0) - 1) * std::min(ax, ay);
-    return std::max(0.0, lat.resolution() * (k_h * octile_2d + k_z * d.z()));
-  };
+  const EnergyBound h(lat, em, p, g);
   std::vector<double> best(lat.size(), -kInf);
   std::vector<std::uint32_t> best_label(lat.size(), kNone);
   std::vector<Label> labels;
   labels.push_back(Label{s, kNone, p.initial_battery_j(), 0.0, 0});
   best[s] = labels[0].battery;
   best_label[s] = 0;
-  // Max-battery first. With non-negative net costs this is Dijkstra for the monotone,
-  // non-increasing edge functions b -> min(cap, b - c): the first pop of the goal is optimal.
-  // With gains it is a label-correcting search: a node is re-expanded whenever its battery
-  // strictly improves; battery values are bounded by the capacity.
   std::priority_queue<std::pair<double, std::uint32_t>> q;
   q.emplace(best[s] - h(s), 0);
-  Clock clock(c.max_planning_time_s);
-  LabelPath out;
+  std::size_t expanded = 0;
   while (!q.empty()) {
     const std::uint32_t id = q.top().second;
     q.pop();
     const Label L = labels[id];
-    const double b = L.battery;
     if (best_label[L.node] != id) continue;  // superseded
-    ++out.expanded;
-    if (L.node == g && !gains_possible) break;
-    if (labels.size() >= c.max_labels || clock.expired()) {
-      out.outcome = SearchOutcome::LimitHit;
-      out.labels = labels.size();
-      return out;
-    }
+    ++expanded;
+    if (L.node == g && !h.gains_possible()) break;
+    if (labels.size() >= c.max_labels || clock.expired())
+      return stopped(SearchOutcome::LimitHit, expanded, labels.size());
     std::uint32_t mask = lat.move_mask(L.node);
     while (mask) {
       const int m = std::countr_zero(mask);
       mask &= mask - 1;
       const auto v = static_cast<std::uint32_t>(std::int64_t(L.node) + lat.offset(m));
-      const double nb = battery_step(b, em.net_cost(L.node, v, m, L.time), cap);
+      const double nb = battery_step(L.battery, em.net_cost(L.node, v, m, L.time), cap);
       if (nb < emin || !(nb > best[v])) continue;
       best[v] = nb;
       best_label[v] = static_cast<std::uint32_t>(labels.size());
@@ -292,26 +324,13 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
       q.emplace(nb - h(v), best_label[v]);
     }
   }
-  if (best_label[g] == kNone) {
-    out.outcome = SearchOutcome::NoFeasiblePath;
-    out.labels = labels.size();
-    return out;
-  }
-  auto path = reconstruct(labels, best_label[g]);
-  path.expanded = out.expanded;
-  path.labels = labels.size();
-  return path;
+  return finished(labels, best_label[g], expanded);
 }
 
-/// Exact-time search shared by energy- and time-optimal: states (node, key), popped in order
-/// of (f, time) where f = time + weight * lower bound; best battery per state.
-LabelPath exact_time_search(const Lattice& lat, const shadow::Environment& env, std::uint32_t s,
-                            std::uint32_t g, const EnergySearchConfig& c, bool stop_at_goal) {
-  EdgeModel em(lat, env, c);
-  const auto& p = c.vehicle;
-  const double cap = p.battery_capacity_j, emin = p.battery_min_j;
+/// The horizon of an exact-time search; throws RangeError when it is infinite or too long
+/// for the 16-bit move counters of the time keys.
+double exact_horizon(const EnergySearchConfig& c, const EdgeModel& em) {
   const double horizon = resolved_horizon(c);
-  LabelPath out;
   if (!std::isfinite(horizon)) {
     throw RangeError(
         "energy planner: TimeModel::Exact needs a finite horizon_s (net power can be <= 0)");
@@ -319,40 +338,90 @@ LabelPath exact_time_search(const Lattice& lat, const shadow::Environment& env, 
   if (horizon / em.tau_min() > 60000)
     throw RangeError("energy planner: horizon " + std::to_string(horizon) +
                      " s is too long for exact time keys at this resolution");
-  std::vector<Label> labels;
-  std::unordered_map<StateKey, std::uint32_t, StateHash> index;
-  std::vector<std::uint8_t> popped;
-  labels.push_back(Label{s, kNone, p.initial_battery_j(), 0.0, 0});
-  popped.push_back(0);
-  index.emplace(StateKey{s, 0}, 0);
-  struct QE {
+  return horizon;
+}
+
+/// The states (node, time key) of an exact-time search, one label each holding the best
+/// battery found so far, and the queue of labels to expand in order of (f, time).
+class ExactStates {
+ public:
+  struct Entry {
     double f, t;
     std::uint32_t id;
-    bool operator>(const QE& o) const { return f != o.f ? f > o.f : t > o.t; }
+    bool operator>(const Entry& o) const { return f != o.f ? f > o.f : t > o.t; }
   };
-  std::priority_queue<QE, std::vector<QE>, std::greater<>> q;
-  const bool astar = stop_at_goal;
-  auto hval = [&](std::uint32_t v) { return astar ? time_lower_bound_s(lat, p, v, g) : 0.0; };
-  q.push(QE{hval(s), 0.0, 0});
-  Clock clock(c.max_planning_time_s);
+
+  /// Offers state (v, key) at time t with battery nb, reached from label `parent`, with f = t +
+  /// h. Keeps it when the state is new or nb beats its battery.
+  void offer(std::uint32_t v, std::uint64_t key, double t, double nb, std::uint32_t parent,
+             double h) {
+    auto [it, fresh] = index_.try_emplace(StateKey{v, key}, std::uint32_t(labels_.size()));
+    if (!fresh) {
+      Label& old = labels_[it->second];
+      if (!(nb > old.battery)) return;
+      if (!popped_[it->second]) {
+        // Not popped yet (the usual case: predecessors come earlier in (f, t) order).
+        old.battery = nb;
+        old.parent = parent;
+        return;
+      }
+      // Rounding-level order inversion: re-open the state as a fresh label.
+      it->second = std::uint32_t(labels_.size());
+    }
+    labels_.push_back(Label{v, parent, nb, t, key});
+    popped_.push_back(0);
+    q_.push(Entry{t + h, t, it->second});
+  }
+
+  /// The next label to expand (marked popped), or kNone when none is left.
+  std::uint32_t pop() {
+    while (!q_.empty()) {
+      const std::uint32_t id = q_.top().id;
+      q_.pop();
+      if (popped_[id]) continue;
+      if (index_.find(StateKey{labels_[id].node, labels_[id].key})->second != id) continue;
+      popped_[id] = 1;
+      return id;
+    }
+    return kNone;
+  }
+
+  const std::vector<Label>& labels() const { return labels_; }
+
+ private:
+  std::vector<Label> labels_;
+  std::unordered_map<StateKey, std::uint32_t, StateHash> index_;
+  std::vector<std::uint8_t> popped_;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> q_;
+};
+
+/// Exact-time search shared by energy- and time-optimal: states (node, key), popped in order
+/// of (f, time) where f = time + weight * lower bound; best battery per state. With
+/// stop_at_goal it is A* on time (the first goal pop); else Dijkstra, and the goal label with
+/// the most battery wins.
+LabelPath exact_time_search(const Lattice& lat, const shadow::Environment& env, std::uint32_t s,
+                            std::uint32_t g, const EnergySearchConfig& c, bool stop_at_goal) {
+  const Clock clock(c.max_planning_time_s);
+  EdgeModel em(lat, env, c);
+  const auto& p = c.vehicle;
+  const double cap = p.battery_capacity_j, emin = p.battery_min_j;
+  const double horizon = exact_horizon(c, em);
+  auto hval = [&](std::uint32_t v) {
+    return stop_at_goal ? time_lower_bound_s(lat, p, v, g) : 0.0;
+  };
+  ExactStates states;
+  states.offer(s, 0, 0.0, p.initial_battery_j(), kNone, hval(s));
+  std::size_t expanded = 0;
   std::uint32_t best_goal = kNone;
-  while (!q.empty()) {
-    const QE e = q.top();
-    q.pop();
-    if (popped[e.id]) continue;
-    if (index.find(StateKey{labels[e.id].node, labels[e.id].key})->second != e.id) continue;
-    popped[e.id] = 1;
-    const Label L = labels[e.id];
-    ++out.expanded;
+  for (std::uint32_t id; (id = states.pop()) != kNone;) {
+    const Label L = states.labels()[id];
+    ++expanded;
     if (L.node == g) {
-      if (best_goal == kNone || L.battery > labels[best_goal].battery) best_goal = e.id;
+      if (best_goal == kNone || L.battery > states.labels()[best_goal].battery) best_goal = id;
       if (stop_at_goal) break;
     }
-    if (labels.size() >= c.max_labels || clock.expired()) {
-      out.outcome = SearchOutcome::LimitHit;
-      out.labels = labels.size();
-      return out;
-    }
+    if (states.labels().size() >= c.max_labels || clock.expired())
+      return stopped(SearchOutcome::LimitHit, expanded, states.labels().size());
     std::uint32_t mask = lat.move_mask(L.node);
     while (mask) {
       const int m = std::countr_zero(mask);
@@ -362,36 +431,10 @@ LabelPath exact_time_search(const Lattice& lat, const shadow::Environment& env, 
       if (t > horizon) continue;
       const auto v = static_cast<std::uint32_t>(std::int64_t(L.node) + lat.offset(m));
       const double nb = battery_step(L.battery, em.net_cost(L.node, v, m, L.time), cap);
-      if (nb < emin) continue;
-      auto [it, fresh] = index.try_emplace(StateKey{v, key}, std::uint32_t(labels.size()));
-      if (fresh) {
-        labels.push_back(Label{v, e.id, nb, t, key});
-        popped.push_back(0);
-        q.push(QE{t + hval(v), t, it->second});
-      } else if (nb > labels[it->second].battery) {
-        if (!popped[it->second]) {
-          // Not popped yet (the usual case: predecessors come earlier in (f, t) order).
-          labels[it->second].battery = nb;
-          labels[it->second].parent = e.id;
-        } else {
-          // Rounding-level order inversion: re-open the state as a fresh label.
-          it->second = std::uint32_t(labels.size());
-          labels.push_back(Label{v, e.id, nb, t, key});
-          popped.push_back(0);
-          q.push(QE{t + hval(v), t, it->second});
-        }
-      }
+      if (nb >= emin) states.offer(v, key, t, nb, id, hval(v));
     }
   }
-  if (best_goal == kNone) {
-    out.outcome = SearchOutcome::NoFeasiblePath;
-    out.labels = labels.size();
-    return out;
-  }
-  auto path = reconstruct(labels, best_goal);
-  path.expanded = out.expanded;
-  path.labels = labels.size();
-  return path;
+  return finished(states.labels(), best_goal, expanded);
 }
 
 }  // namespace
@@ -410,6 +453,7 @@ LabelPath time_optimal(const Lattice& lat, const shadow::Environment& env, std::
                        std::uint32_t g, const EnergySearchConfig& c) {
   if (!check_start(lat, s, g)) return {};
   if (c.time_model == TimeModel::Exact) return exact_time_search(lat, env, s, g, c, true);
+  const Clock clock(c.max_planning_time_s);
   EdgeModel em(lat, env, c);
   const auto& p = c.vehicle;
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
@@ -427,7 +471,6 @@ LabelPath time_optimal(const Lattice& lat, const shadow::Environment& env, std::
   };
   std::priority_queue<QE, std::vector<QE>, std::greater<>> q;
   q.push(QE{time_lower_bound_s(lat, p, s, g), -labels[0].battery, 0});
-  Clock clock(c.max_planning_time_s);
   LabelPath out;
   while (!q.empty()) {
     const QE e = q.top();
@@ -468,6 +511,7 @@ LabelPath time_optimal(const Lattice& lat, const shadow::Environment& env, std::
 LabelPath time_heuristic(const Lattice& lat, const shadow::Environment& env, std::uint32_t s,
                          std::uint32_t g, const EnergySearchConfig& c) {
   if (!check_start(lat, s, g)) return {};
+  const Clock clock(c.max_planning_time_s);
   EdgeModel em(lat, env, c);
   const auto& p = c.vehicle;
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
@@ -480,7 +524,6 @@ LabelPath time_heuristic(const Lattice& lat, const shadow::Environment& env, std
   gt[s] = 0;
   bat[s] = p.initial_battery_j();
   q.emplace(time_lower_bound_s(lat, p, s, g), s);
-  Clock clock(c.max_planning_time_s);
   LabelPath out;
   bool found = false;
   while (!q.empty()) {

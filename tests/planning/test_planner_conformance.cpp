@@ -166,6 +166,34 @@ TEST(PlannerConformance, DisconnectedIsNoPathOrTimeOutForSamplingPlanners) {
   }
 }
 
+// The label searches honour PlanLimits::max_planning_time_s however few nodes they expand (a
+// clock sampled every 4096 expansions once let these short searches return Found).
+TEST(PlannerConformance, PlanningTimeLimitIsTimeOutForLabelPlanners) {
+  const PrismScene env(scene(true));
+  constexpr double kTinyLimitS = 1e-6;
+  // Exact time keys need a finite horizon; 20 % above the quickest flight keeps the exact
+  // energy search (which does not stop at the goal) small.
+  const PlanResult quickest = plan_no_throw(env, request(*find_planner("time_optimal")));
+  ASSERT_EQ(quickest.status, PlanStatus::Found) << quickest.reason;
+  const double horizon_s = 1.2 * quickest.path.back().time_s;
+  for (const std::string name : {"energy_optimal", "time_optimal", "time_heuristic"}) {
+    for (TimeModel model : {TimeModel::Static, TimeModel::Exact}) {
+      auto r = request(*find_planner(name));
+      r.time_model = model;
+      r.limits.max_flight_time_s = horizon_s;
+      const PlanResult free_run = plan_no_throw(env, r);
+      ASSERT_EQ(free_run.status, PlanStatus::Found) << name << ": " << free_run.reason;
+      // The search really takes longer than the limit, so the limit must stop it.
+      ASSERT_GT(free_run.planning_time_ms, 1e3 * kTinyLimitS) << name;
+      r.limits.max_planning_time_s = kTinyLimitS;
+      const PlanResult limited = plan_no_throw(env, r);
+      EXPECT_EQ(limited.status, PlanStatus::TimeOut)
+          << name << " (time model " << int(model) << "): " << limited.reason;
+      EXPECT_TRUE(limited.path.empty()) << name;
+    }
+  }
+}
+
 TEST(PlannerRegistry, OneDefaultPerObjectiveUniqueNamesAndUnknownNamesListed) {
   std::set<std::string_view> names;
   for (const auto& p : planner_registry()) {

@@ -54,6 +54,8 @@ class ShortestPathSearch {
                bool canonical = true);
 
  private:
+  /// Starts a new search: marks of earlier searches become "unvisited"; returns the open mark.
+  std::uint8_t begin_generation();
   template <class Queue>
   GridPath search(std::uint32_t s, std::uint32_t g, std::size_t max_expansions, double w,
                   Queue& queue);
