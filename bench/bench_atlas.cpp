@@ -84,39 +84,23 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const City city = load_city(argc, argv);
-  const int threads = tbb::info::default_concurrency();
-  std::printf("city: %zu triangles, bbox %.0f x %.0f x %.0f m, %d threads\n",
-              city.mesh.triangles.size(), city.bbox.sizes().x(), city.bbox.sizes().y(),
-              city.bbox.sizes().z(), threads);
-
-  helio::shadow::AtlasGridOptions opt;
-  opt.resolution_m = 1.0;
-  opt.top_m = 100;
-  const AtlasGrid g = helio::shadow::make_grid(city.bbox, opt);
-  const double cells = static_cast<double>(g.columns()) * g.nz;
-  std::printf("grid: %u x %u x %u = %.1f M cells at %.1f m\n", g.nx, g.ny, g.nz, cells / 1e6,
-              g.resolution_m);
-  const helio::shadow::ShadowRasterizer raster(city.mesh, g);
-  std::printf("closed buildings: %zu of %zu\n", raster.closed_buildings(), raster.buildings());
-
-  // 1. Per-slot construction, sun at 15 deg elevation, several azimuths.
+/// 1. Per-slot construction, sun at 15 deg elevation, several azimuths, on all threads and on
+/// one. Returns the all-threads median at azimuth 135 deg (the naive baseline's reference).
+double bench_slots(const helio::shadow::ShadowRasterizer& raster, double cells, int threads) {
+  constexpr int kRunsAll = 7, kRunsOne = 5;
   double slot_ms_all = 0;
   for (const double az : {135.0, 180.0, 240.0}) {
     const Eigen::Vector3d s = sun_dir(az, 15);
     std::vector<double> t_all, t_one, c_one;
     helio::shadow::SlotShadow slot;
-    for (int r = 0; r < 7; ++r) {
+    for (int r = 0; r < kRunsAll; ++r) {
       const auto t0 = Clock::now();
       slot = raster.compute(s);
       t_all.push_back(seconds_since(t0) * 1e3);
     }
     {
       tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
-      for (int r = 0; r < 5; ++r) {
+      for (int r = 0; r < kRunsOne; ++r) {
         const auto t0 = Clock::now();
         const double c0 = cpu_s();
         slot = raster.compute(s);
@@ -131,22 +115,26 @@ int main(int argc, char** argv) {
         100.0 * static_cast<double>(slot.shaded_cells()) / cells);
     if (az == 135.0) slot_ms_all = median(t_all);
   }
+  return slot_ms_all;
+}
 
-  // 2. Naive baseline: one exact ray test per cell, on a random sample, extrapolated.
+/// 2. Naive baseline: one exact ray test per cell, on a random sample, extrapolated to the
+/// whole grid and compared with the atlas slot time `slot_ms_all`.
+void bench_naive(const City& city, const AtlasGrid& g, double cells, int threads,
+                 double slot_ms_all, std::mt19937_64& rng) {
+  constexpr std::size_t kSample = 400000;
   const helio::shadow::ExactShadow exact(city.mesh);
   const Eigen::Vector3d s15 = sun_dir(135, 15);
-  std::mt19937_64 rng(1);
   std::uniform_int_distribution<std::uint32_t> X(0, g.nx - 1), Y(0, g.ny - 1), Z(0, g.nz - 1);
-  std::vector<Eigen::Vector3d> sample(400000);
+  std::vector<Eigen::Vector3d> sample(kSample);
   for (auto& p : sample) p = g.cell_centre(X(rng), Y(rng), Z(rng));
-  double exact_one_s;
   {
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     const auto t0 = Clock::now();
     const double c0 = cpu_s();
     std::size_t shaded = 0;
     for (const auto& p : sample) shaded += exact.shaded(p, s15);
-    exact_one_s = seconds_since(t0);
+    const double exact_one_s = seconds_since(t0);
     const double cpu = cpu_s() - c0;
     std::printf("exact point tests (1 thread): wall %.2f M/s, cpu %.2f M/s (%zu of %zu shaded)\n",
                 sample.size() / exact_one_s / 1e6, sample.size() / cpu / 1e6, shaded,
@@ -161,72 +149,99 @@ int main(int argc, char** argv) {
       "extrapolated; atlas speed-up %.0fx\n",
       sample.size() / exact_all_s / 1e6, threads, naive_ms, naive_ms / slot_ms_all);
   (void)batch;
+}
 
-  // 3. A whole day at 15-minute slots, built and written to disk; then point queries.
-  const std::filesystem::path file = std::filesystem::temp_directory_path() / "bench_berlin.atlas";
-  {
-    const auto t1 = Clock::now();
-    const double c1 = cpu_s();
-    const auto slots = helio::shadow::daylight_slots(
-        city.origin, helio::shadow::parse_iso8601("2024-06-21T00:00:00Z"),
-        helio::shadow::parse_iso8601("2024-06-21T23:59:59Z"), 900);
-    const auto data =
-        helio::shadow::build_atlas(city.mesh, city.id, city.origin, city.bbox, slots, opt, 900);
-    const double build_s = seconds_since(t1);
-    helio::shadow::write_atlas(data, file);
-    const double total_s = seconds_since(t1);
-    const double total_cpu = cpu_s() - c1;
-    std::printf(
-        "whole day 2024-06-21, 15 min: %zu daylight slots, build %.2f s, build+write "
-        "%.2f s wall (%.2f s cpu, all threads), file %.1f MB\n",
-        slots.size(), build_s, total_s, total_cpu,
-        static_cast<double>(std::filesystem::file_size(file)) / 1e6);
+/// 3. A whole day (2024-06-21) at 15-minute slots, built and written to `file`.
+void bench_whole_day(const City& city, const helio::shadow::AtlasGridOptions& opt,
+                     const std::filesystem::path& file) {
+  constexpr double kStepS = 900;
+  const auto t1 = Clock::now();
+  const double c1 = cpu_s();
+  const auto slots = helio::shadow::daylight_slots(
+      city.origin, helio::shadow::parse_iso8601("2024-06-21T00:00:00Z"),
+      helio::shadow::parse_iso8601("2024-06-21T23:59:59Z"), kStepS);
+  const auto data =
+      helio::shadow::build_atlas(city.mesh, city.id, city.origin, city.bbox, slots, opt, kStepS);
+  const double build_s = seconds_since(t1);
+  helio::shadow::write_atlas(data, file);
+  const double total_s = seconds_since(t1);
+  const double total_cpu = cpu_s() - c1;
+  std::printf(
+      "whole day 2024-06-21, 15 min: %zu daylight slots, build %.2f s, build+write "
+      "%.2f s wall (%.2f s cpu, all threads), file %.1f MB\n",
+      slots.size(), build_s, total_s, total_cpu,
+      static_cast<double>(std::filesystem::file_size(file)) / 1e6);
+}
+
+/// Queries every point in `rounds` rounds, one slot per round; returns the shaded count and
+/// prints the rate as `label`.
+std::size_t query_rounds(const helio::shadow::Atlas& atlas, const std::vector<Eigen::Vector3d>& pts,
+                         const char* label) {
+  constexpr std::size_t kRounds = 16, kSlotStride = 7;
+  const std::size_t nslots = atlas.slot_count();
+  std::size_t shaded = 0;
+  const auto t0 = Clock::now();
+  const double c0 = cpu_s();
+  for (std::size_t r = 0; r < kRounds; ++r) {
+    const std::size_t slot = (r * kSlotStride) % nslots;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      shaded += atlas.lookup(pts[i], slot) == helio::shadow::Light::kShaded;
+    }
   }
+  const double q = seconds_since(t0), qc = cpu_s() - c0;
+  std::printf("atlas point queries (1 thread, %s): wall %.1f M/s, cpu %.1f M/s", label,
+              kRounds * pts.size() / q / 1e6, kRounds * pts.size() / qc / 1e6);
+  return shaded;
+}
+
+/// 4. Atlas point queries on one thread: points sorted by column, as a planner's or a path's
+/// queries are (spatially coherent), then in random order.
+void bench_queries(const helio::shadow::Atlas& atlas, const AtlasGrid& g, std::mt19937_64& rng) {
+  constexpr double kQueryTopM = 60;  // points up to this height above the grid floor
+  std::uniform_real_distribution<double> U(0, 1);
+  std::vector<Eigen::Vector3d> pts(1 << 20);
+  for (auto& p : pts) {
+    p = {g.x_min_m + U(rng) * (g.x_max_m() - g.x_min_m),
+         g.y_min_m + U(rng) * (g.y_max_m() - g.y_min_m), g.z0_m + U(rng) * kQueryTopM};
+  }
+  std::sort(pts.begin(), pts.end(), [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::floor(a.y() - g.y_min_m) * g.nx + (a.x() - g.x_min_m) <
+           std::floor(b.y() - g.y_min_m) * g.nx + (b.x() - g.x_min_m);
+  });
+  const std::size_t shaded = query_rounds(atlas, pts, "coherent");
+  std::printf(" (%zu shaded)\n", shaded);
+  std::shuffle(pts.begin(), pts.end(), rng);
+  query_rounds(atlas, pts, "random order");
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const City city = load_city(argc, argv);
+  const int threads = tbb::info::default_concurrency();
+  std::printf("city: %zu triangles, bbox %.0f x %.0f x %.0f m, %d threads\n",
+              city.mesh.triangles.size(), city.bbox.sizes().x(), city.bbox.sizes().y(),
+              city.bbox.sizes().z(), threads);
+  helio::shadow::AtlasGridOptions opt;
+  opt.resolution_m = 1.0;
+  opt.top_m = 100;
+  const AtlasGrid g = helio::shadow::make_grid(city.bbox, opt);
+  const double cells = static_cast<double>(g.columns()) * g.nz;
+  std::printf("grid: %u x %u x %u = %.1f M cells at %.1f m\n", g.nx, g.ny, g.nz, cells / 1e6,
+              g.resolution_m);
+  const helio::shadow::ShadowRasterizer raster(city.mesh, g);
+  std::printf("closed buildings: %zu of %zu\n", raster.closed_buildings(), raster.buildings());
+
+  const double slot_ms_all = bench_slots(raster, cells, threads);
+  std::mt19937_64 rng(1);  // one stream for the sample and the query points: repeatable runs
+  bench_naive(city, g, cells, threads, slot_ms_all, rng);
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / "bench_berlin.atlas";
+  bench_whole_day(city, opt, file);
   const auto t2 = Clock::now();
   const auto atlas = helio::shadow::Atlas::open(file, city.id);
   std::printf("open + verify (SHA-256, every offset): %.0f ms\n", seconds_since(t2) * 1e3);
-  {
-    std::uniform_real_distribution<double> U(0, 1);
-    std::vector<Eigen::Vector3d> pts(1 << 20);
-    for (auto& p : pts) {
-      p = {g.x_min_m + U(rng) * (g.x_max_m() - g.x_min_m),
-           g.y_min_m + U(rng) * (g.y_max_m() - g.y_min_m), g.z0_m + U(rng) * 60};
-    }
-    std::size_t shaded = 0;
-    const std::size_t rounds = 16;
-    const std::size_t nslots = atlas.slot_count();
-    // Points sorted by column, as a planner's or a path's queries are (spatially coherent);
-    // one slot per round.
-    std::sort(pts.begin(), pts.end(), [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-      return std::floor(a.y() - g.y_min_m) * g.nx + (a.x() - g.x_min_m) <
-             std::floor(b.y() - g.y_min_m) * g.nx + (b.x() - g.x_min_m);
-    });
-    const auto t3 = Clock::now();
-    const double c3 = cpu_s();
-    for (std::size_t r = 0; r < rounds; ++r) {
-      const std::size_t slot = (r * 7) % nslots;
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        shaded += atlas.lookup(pts[i], slot) == helio::shadow::Light::kShaded;
-      }
-    }
-    const double q = seconds_since(t3), qc = cpu_s() - c3;
-    std::printf(
-        "atlas point queries (1 thread, coherent): wall %.1f M/s, cpu %.1f M/s (%zu "
-        "shaded)\n",
-        rounds * pts.size() / q / 1e6, rounds * pts.size() / qc / 1e6, shaded);
-    std::shuffle(pts.begin(), pts.end(), rng);
-    const auto t4 = Clock::now();
-    const double c4 = cpu_s();
-    for (std::size_t r = 0; r < rounds; ++r) {
-      const std::size_t slot = (r * 7) % nslots;
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        shaded += atlas.lookup(pts[i], slot) == helio::shadow::Light::kShaded;
-      }
-    }
-    std::printf("atlas point queries (1 thread, random order): wall %.1f M/s, cpu %.1f M/s\n",
-                rounds * pts.size() / seconds_since(t4) / 1e6,
-                rounds * pts.size() / (cpu_s() - c4) / 1e6);
-  }
+  bench_queries(atlas, g, rng);
   std::filesystem::remove(file);
   return 0;
 }

@@ -259,26 +259,10 @@ double percentile(const std::vector<std::uint32_t>& sorted, double q) {
   return sorted[i] / 1e6;  // ms
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const Options o = parse(argc, argv);
-  Shared sh;
-  sh.opt = o;
-  asio::io_context setup;
-  json info;
-  try {
-    info = blocking_call(setup, o.connect, R"({"id":0,"method":"info"})");
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "helio_load: cannot reach %s: %s\n", o.connect.c_str(), e.what());
-    return 1;
-  }
-  if (!info.contains("result")) {
-    std::fprintf(stderr, "helio_load: info failed: %s\n", info.dump().c_str());
-    return 1;
-  }
-  const auto& b = info["result"]["bounds"];
-  // Random points in the mapped volume (seeded: runs are repeatable).
+/// The request lines the clients cycle through: sunlit queries at random points (seeded, so
+/// runs are repeatable) in the server's mapped volume `bounds`.
+std::vector<std::string> request_lines(const Options& o, const json& bounds) {
+  const auto& b = bounds;
   std::mt19937_64 rng(12345);
   std::uniform_real_distribution<double> ux(b["min"][0].get<double>(), b["max"][0].get<double>()),
       uy(b["min"][1].get<double>(), b["max"][1].get<double>()),
@@ -288,7 +272,9 @@ int main(int argc, char** argv) {
     std::snprintf(buf, sizeof buf, "[%.2f,%.2f,%.2f]", ux(rng), uy(rng), uz(rng));
     return std::string(buf);
   };
-  const int distinct = o.method == "batch" ? 8 : o.distinct;
+  constexpr int kDistinctBatches = 8;  // batches are large: a few distinct ones suffice
+  const int distinct = o.method == "batch" ? kDistinctBatches : o.distinct;
+  std::vector<std::string> lines;
   for (int i = 0; i < distinct; ++i) {
     std::string line = "{\"id\":" + std::to_string(i + 1) + ",\"method\":\"sunlit\",\"params\":{";
     if (o.method == "sunlit") {
@@ -302,17 +288,42 @@ int main(int argc, char** argv) {
       line += "]";
     }
     line += ",\"time\":\"" + o.time + "\"}}\n";
-    sh.lines.push_back(std::move(line));
+    lines.push_back(std::move(line));
   }
-  {  // One request first: a server error (bad time, batch over the limit) ends the run here.
-    json r = blocking_call(setup, o.connect, sh.lines[0].substr(0, sh.lines[0].size() - 1));
-    if (r.contains("error")) {
-      std::fprintf(stderr, "helio_load: the server refuses the request: %s\n",
-                   r["error"].dump().c_str());
-      return 1;
-    }
-  }
+  return lines;
+}
 
+/// The server's mapped volume from `info`, after one real request was accepted (a server
+/// error, e.g. a bad time or a batch over the limit, ends the run before it starts). Fills
+/// sh.lines; false (with a message) when the server cannot be used.
+bool prepare(Shared& sh) {
+  const Options& o = sh.opt;
+  asio::io_context setup;
+  json info;
+  try {
+    info = blocking_call(setup, o.connect, R"({"id":0,"method":"info"})");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "helio_load: cannot reach %s: %s\n", o.connect.c_str(), e.what());
+    return false;
+  }
+  if (!info.contains("result")) {
+    std::fprintf(stderr, "helio_load: info failed: %s\n", info.dump().c_str());
+    return false;
+  }
+  sh.lines = request_lines(o, info["result"]["bounds"]);
+  json r = blocking_call(setup, o.connect, sh.lines[0].substr(0, sh.lines[0].size() - 1));
+  if (r.contains("error")) {
+    std::fprintf(stderr, "helio_load: the server refuses the request: %s\n",
+                 r["error"].dump().c_str());
+    return false;
+  }
+  return true;
+}
+
+/// Connects the clients (round-robin over the event-loop threads), runs them to the end and
+/// returns every latency, sorted, and the wall time of the run.
+std::pair<std::vector<std::uint32_t>, double> run_clients(Shared& sh) {
+  const Options& o = sh.opt;
   std::vector<std::unique_ptr<asio::io_context>> ios;
   for (int t = 0; t < o.threads; ++t) ios.push_back(std::make_unique<asio::io_context>());
   using Tcp = Client<asio::ip::tcp::socket>;
@@ -347,6 +358,12 @@ int main(int argc, char** argv) {
   for (auto& c : tcp) all.insert(all.end(), c->latencies_ns.begin(), c->latencies_ns.end());
   for (auto& c : local) all.insert(all.end(), c->latencies_ns.begin(), c->latencies_ns.end());
   std::sort(all.begin(), all.end());
+  return {std::move(all), seconds};
+}
+
+/// The redis-benchmark-like summary: throughput and latency percentiles.
+void print_report(const Shared& sh, const std::vector<std::uint32_t>& all, double seconds) {
+  const Options& o = sh.opt;
   const double rps = double(all.size()) / seconds;
   const long points_per_request = o.method == "batch" ? o.batch : 1;
   std::printf("====== helio %s%s ======\n",
@@ -363,5 +380,15 @@ int main(int argc, char** argv) {
               rps * double(points_per_request));
   std::printf("  latency (ms): p50 %.3f  p99 %.3f  p99.9 %.3f  max %.3f\n", percentile(all, 0.50),
               percentile(all, 0.99), percentile(all, 0.999), all.empty() ? 0.0 : all.back() / 1e6);
-  return sh.errors.load() == 0 && static_cast<long>(all.size()) == o.requests ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Shared sh;
+  sh.opt = parse(argc, argv);
+  if (!prepare(sh)) return 1;
+  const auto [all, seconds] = run_clients(sh);
+  print_report(sh, all, seconds);
+  return sh.errors.load() == 0 && static_cast<long>(all.size()) == sh.opt.requests ? 0 : 1;
 }

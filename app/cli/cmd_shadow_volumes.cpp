@@ -57,6 +57,85 @@ std::vector<std::uint32_t> select_buildings(const mapping::CityBundle& bundle,
   return out;
 }
 
+/// Drops the buildings without triangles (e.g. a building part merged elsewhere).
+void drop_buildings_without_triangles(const mapping::CityBundle& bundle,
+                                      std::vector<std::uint32_t>& selected) {
+  std::vector<bool> has_triangles(bundle.buildings.size(), false);
+  for (auto b : bundle.mesh.triangle_building)
+    if (b < has_triangles.size()) has_triangles[b] = true;
+  std::erase_if(selected, [&](std::uint32_t b) { return !has_triangles[b]; });
+}
+
+/// One usable volume as a named mesh with its attributes.
+mapping::ExportMesh export_mesh(const shadow::ShadowVolume& v, shadow::UtcTime t) {
+  mapping::ExportMesh m;
+  m.name = v.building_id;
+  m.vertices = v.vertices;
+  m.triangles = v.triangles;
+  m.attributes = {{"building_id", v.building_id},
+                  {"building_index", static_cast<std::int64_t>(v.building)},
+                  {"time_utc", shadow::format_iso8601(t)},
+                  {"sun_azimuth_deg", rad_to_deg(v.sun_azimuth_rad)},
+                  {"sun_elevation_deg", rad_to_deg(v.sun_elevation_rad)},
+                  {"volume_m3", v.volume_m3},
+                  {"sweep_length_m", v.sweep_length_m},
+                  {"ground_z_m", v.ground_z_m},
+                  {"building_repaired", v.building_repaired},
+                  {"touches_itself", v.touches_itself},
+                  {"includes_building", v.includes_building}};
+  return m;
+}
+
+/// What became of the buildings: exported meshes, counts, and the ids that failed.
+struct Outcome {
+  std::vector<mapping::ExportMesh> meshes;
+  std::size_t empty = 0, cancelled = 0;
+  std::vector<std::string> failed;
+};
+
+/// Sorts the volumes into exported meshes, empty, cancelled and failed (reported on stderr).
+Outcome sort_volumes(const std::vector<shadow::ShadowVolume>& volumes, shadow::UtcTime t) {
+  using shadow::ShadowVolumeStatus;
+  Outcome out;
+  for (const auto& v : volumes) {
+    if (v.status == ShadowVolumeStatus::kEmpty) {
+      ++out.empty;
+    } else if (v.status == ShadowVolumeStatus::kCancelled) {
+      // Never set by this command (no should_stop); counted apart so that it is not a failure.
+      ++out.cancelled;
+    } else if (!v.usable()) {
+      out.failed.push_back(v.building_id.empty() ? std::to_string(v.building) : v.building_id);
+      std::cerr << "shadow-volumes: building " << out.failed.back() << ": "
+                << (v.problem.empty() ? "rounded mesh failed the validity checks" : v.problem)
+                << "\n";
+    } else {
+      out.meshes.push_back(export_mesh(v, t));
+    }
+  }
+  return out;
+}
+
+/// The volumes of the selected buildings, with a progress line every 10 buildings.
+std::vector<shadow::ShadowVolume> compute_volumes(const ShadowVolumesOptions& o,
+                                                  const mapping::CityBundle& bundle,
+                                                  const shadow::SunPosition& sun, shadow::UtcTime t,
+                                                  const std::vector<std::uint32_t>& selected) {
+  constexpr std::size_t kProgressEvery = 10;
+  std::vector<std::string> ids;
+  for (const auto& b : bundle.buildings) ids.push_back(b.id);
+  shadow::ShadowVolumeOptions options;
+  options.max_length_m = o.max_length_m;
+  options.building_time_limit_s = o.building_time_limit_s;
+  const auto start = std::chrono::steady_clock::now();
+  auto progress = [&](std::size_t done, std::size_t total) {
+    if (o.quiet || (done % kProgressEvery != 0 && done != total)) return;
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::cerr << "shadow-volumes: " << done << "/" << total << " buildings, " << s << " s\n";
+  };
+  return shadow::compute_shadow_volumes(bundle.mesh, sun, t, options, selected, ids, progress);
+}
+
 int run(const ShadowVolumesOptions& o) {
   using namespace helio::shadow;
   if (!(o.max_length_m > 0)) throw RangeError("--max-length must be > 0 metres");
@@ -68,81 +147,23 @@ int run(const ShadowVolumesOptions& o) {
   const double elevation_deg = rad_to_deg(std::asin(std::clamp(sun.direction_enu.z(), -1.0, 1.0)));
   std::vector<std::uint32_t> selected = select_buildings(bundle, o.buildings);
 
-  std::vector<mapping::ExportMesh> meshes;
   if (!sun.above_horizon()) {
     // Everything is shaded: not an error, and no volume to build. An empty scene is written
     // so that a pipeline finds the file it asked for (docs/shadow_volumes.md).
     std::cout << "sun below the horizon at " << format_iso8601(t) << " (elevation " << elevation_deg
               << " deg): every point is shaded; wrote an empty scene to " << o.out << "\n";
-    mapping::export_meshes(meshes, o.out);
+    mapping::export_meshes({}, o.out);
     return 0;
   }
-
-  // Skip buildings without triangles (e.g. a building part merged elsewhere).
-  std::vector<bool> has_triangles(bundle.buildings.size(), false);
-  for (auto b : bundle.mesh.triangle_building)
-    if (b < has_triangles.size()) has_triangles[b] = true;
-  std::erase_if(selected, [&](std::uint32_t b) { return !has_triangles[b]; });
-
-  std::vector<std::string> ids;
-  for (const auto& b : bundle.buildings) ids.push_back(b.id);
-  ShadowVolumeOptions options;
-  options.max_length_m = o.max_length_m;
-  options.building_time_limit_s = o.building_time_limit_s;
-  const auto start = std::chrono::steady_clock::now();
-  auto progress = [&](std::size_t done, std::size_t total) {
-    if (o.quiet || (done % 10 != 0 && done != total)) return;
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    std::cerr << "shadow-volumes: " << done << "/" << total << " buildings, " << s << " s\n";
-  };
-  const auto volumes =
-      compute_shadow_volumes(bundle.mesh, sun, t, options, selected, ids, progress);
-
-  std::size_t ok = 0, empty = 0, cancelled = 0;
-  std::vector<std::string> failed;
-  for (const auto& v : volumes) {
-    if (v.status == ShadowVolumeStatus::kEmpty) {
-      ++empty;
-      continue;
-    }
-    if (v.status == ShadowVolumeStatus::kCancelled) {
-      // Never set by this command (no should_stop); counted apart so that it is not a failure.
-      ++cancelled;
-      continue;
-    }
-    if (!v.usable()) {
-      failed.push_back(v.building_id.empty() ? std::to_string(v.building) : v.building_id);
-      std::cerr << "shadow-volumes: building " << failed.back() << ": "
-                << (v.problem.empty() ? "rounded mesh failed the validity checks" : v.problem)
-                << "\n";
-      continue;
-    }
-    ++ok;
-    mapping::ExportMesh m;
-    m.name = v.building_id;
-    m.vertices = v.vertices;
-    m.triangles = v.triangles;
-    m.attributes = {{"building_id", v.building_id},
-                    {"building_index", static_cast<std::int64_t>(v.building)},
-                    {"time_utc", format_iso8601(t)},
-                    {"sun_azimuth_deg", rad_to_deg(v.sun_azimuth_rad)},
-                    {"sun_elevation_deg", rad_to_deg(v.sun_elevation_rad)},
-                    {"volume_m3", v.volume_m3},
-                    {"sweep_length_m", v.sweep_length_m},
-                    {"ground_z_m", v.ground_z_m},
-                    {"building_repaired", v.building_repaired},
-                    {"touches_itself", v.touches_itself},
-                    {"includes_building", v.includes_building}};
-    meshes.push_back(std::move(m));
-  }
-  mapping::export_meshes(meshes, o.out);
-  std::cout << "wrote " << o.out << ": " << ok << " shadow volumes at " << format_iso8601(t)
-            << " (sun azimuth " << rad_to_deg(sun.azimuth_rad) << " deg, elevation "
-            << elevation_deg << " deg); " << empty << " empty, ";
-  if (cancelled > 0) std::cout << cancelled << " cancelled, ";
-  std::cout << failed.size() << " failed";
-  for (std::size_t i = 0; i < failed.size(); ++i) std::cout << (i ? "," : ": ") << failed[i];
+  drop_buildings_without_triangles(bundle, selected);
+  const Outcome r = sort_volumes(compute_volumes(o, bundle, sun, t, selected), t);
+  mapping::export_meshes(r.meshes, o.out);
+  std::cout << "wrote " << o.out << ": " << r.meshes.size() << " shadow volumes at "
+            << format_iso8601(t) << " (sun azimuth " << rad_to_deg(sun.azimuth_rad)
+            << " deg, elevation " << elevation_deg << " deg); " << r.empty << " empty, ";
+  if (r.cancelled > 0) std::cout << r.cancelled << " cancelled, ";
+  std::cout << r.failed.size() << " failed";
+  for (std::size_t i = 0; i < r.failed.size(); ++i) std::cout << (i ? "," : ": ") << r.failed[i];
   std::cout << "\n";
   return 0;
 }

@@ -94,6 +94,118 @@ std::optional<double> lod_value(const json& g) {
   return std::nullopt;
 }
 
+/// Where a geometry's vertex indices point: the file's vertices, or a template's vertices
+/// placed by a GeometryInstance (matrix, then offset by the reference vertex).
+struct VertexSource {
+  const std::vector<Eigen::Vector3d>* pool = nullptr;
+  bool instance = false;
+  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
+  Eigen::Vector3d reference = Eigen::Vector3d::Zero();
+
+  Eigen::Vector3d at(const json& index, const std::string& where) const {
+    if (!index.is_number_integer()) throw InputError(where + ": vertex index is not an integer");
+    const long long k = index.get<long long>();
+    if (k < 0 || static_cast<std::size_t>(k) >= pool->size()) {
+      throw InputError(where + ": vertex index " + std::to_string(k) + " out of range (" +
+                       std::to_string(pool->size()) +
+                       (instance ? " template vertices)" : " vertices)"));
+    }
+    const Eigen::Vector3d& v = (*pool)[static_cast<std::size_t>(k)];
+    if (!instance) return v;
+    const Eigen::Vector4d q = matrix * Eigen::Vector4d(v.x(), v.y(), v.z(), 1.0);
+    if (q.w() == 0.0) throw InputError(where + ": transformationMatrix maps a vertex to infinity");
+    return q.head<3>() / q.w() + reference;
+  }
+};
+
+/// A geometry ready to mesh: its type and boundaries (a template's, for an instance).
+struct ResolvedGeometry {
+  std::string type;
+  const json* boundaries = nullptr;
+  VertexSource vertices;
+};
+
+/// Triangulates a geometry's surfaces (CityJSON's nesting: solid > shell > surface > ring)
+/// into a building.
+class Mesher {
+ public:
+  Mesher(const VertexSource& vertices, const std::string& where, Building& b)
+      : vertices_(vertices), where_(where), b_(b) {}
+
+  void surface(const json& s) const {
+    if (!s.is_array() || s.empty()) throw InputError(where_ + ": malformed surface");
+    Ring outer;
+    std::vector<Ring> holes;
+    for (std::size_t r = 0; r < s.size(); ++r) {
+      if (!s[r].is_array()) throw InputError(where_ + ": malformed ring");
+      Ring ring;
+      ring.reserve(s[r].size());
+      for (const json& index : s[r]) ring.push_back(vertices_.at(index, where_));
+      if (r == 0) {
+        outer = std::move(ring);
+      } else {
+        holes.push_back(std::move(ring));
+      }
+    }
+    triangulate_polygon(outer, holes, b_.vertices, b_.triangles);
+  }
+  void shell(const json& sh) const {
+    if (!sh.is_array()) throw InputError(where_ + ": malformed shell");
+    for (const json& s : sh) surface(s);
+  }
+  void solid(const json& so) const {
+    if (!so.is_array()) throw InputError(where_ + ": malformed solid");
+    for (const json& sh : so) shell(sh);
+  }
+
+ private:
+  const VertexSource& vertices_;
+  const std::string& where_;
+  Building& b_;
+};
+
+/// The attributes a building keeps: measuredHeight and storeysAboveGround (numbers or
+/// numeric strings; storeys only when a plausible count).
+void read_attributes(const json& o, Building& b) {
+  constexpr double kMaxStoreys = 1e6;
+  const auto attrs = o.find("attributes");
+  if (attrs == o.end() || !attrs->is_object()) return;
+  if (const auto h = attrs->find("measuredHeight"); h != attrs->end()) {
+    if (h->is_number()) {
+      b.height_m = h->get<double>();
+    } else if (h->is_string()) {
+      b.height_m = detail::import_parse_double(h->get<std::string>());
+    }
+  }
+  if (const auto s = attrs->find("storeysAboveGround"); s != attrs->end()) {
+    double v = std::numeric_limits<double>::quiet_NaN();
+    if (s->is_number()) {
+      v = s->get<double>();
+    } else if (s->is_string()) {
+      v = detail::import_parse_double(s->get<std::string>());
+    }
+    if (std::isfinite(v) && v >= 0 && v < kMaxStoreys) b.storeys = static_cast<int>(std::lround(v));
+  }
+}
+
+/// "1, 2.2" for the LoDs {1, 2.2} (shortest decimal forms), "" for none.
+std::string lod_list(const std::set<double>& lods) {
+  std::string out;
+  for (double l : lods) {
+    std::string t = std::to_string(l);
+    t.erase(t.find_last_not_of('0') + 1);
+    if (!t.empty() && t.back() == '.') t.pop_back();
+    out += (out.empty() ? "" : ", ") + t;
+  }
+  return out;
+}
+
+// Surface geometry types this reader meshes; points and lines are skipped.
+bool is_meshable(const std::string& t) {
+  return t == "MultiSurface" || t == "CompositeSurface" || t == "Solid" || t == "MultiSolid" ||
+         t == "CompositeSolid" || t == "GeometryInstance";
+}
+
 class Reader {
  public:
   Reader(std::string name, const json& root, const ImportOptions& options)
@@ -107,7 +219,21 @@ class Reader {
   void read_templates();
   std::string read_crs(SourceModel& model) const;
   std::string root_building(const std::string& id, const json& objects) const;
+  /// A GeometryInstance's template boundaries and the placement of its vertices.
+  ResolvedGeometry resolve_instance(const json& g, const std::string& where) const;
   void mesh_geometry(const json& g, const std::string& id, std::size_t gi, Building& b) const;
+  /// The format name and warnings from "version".
+  void read_version(SourceModel& model) const;
+  /// The meshable geometries (index, LoD) of a CityObject at the requested LoD; records every
+  /// LoD seen in lods_present.
+  std::vector<std::pair<std::size_t, double>> lod_candidates(const std::string& id,
+                                                             const json& geoms,
+                                                             std::set<double>& lods_present) const;
+  /// A building-like CityObject meshed at its highest candidate LoD; none when it has no
+  /// surface geometry there.
+  std::optional<Building> read_building(const std::string& id, const json& o,
+                                        const std::string& root_id,
+                                        std::set<double>& lods_present) const;
 
   std::string name_;
   const json& root_;
@@ -219,113 +345,72 @@ std::string Reader::root_building(const std::string& id, const json& objects) co
   }
 }
 
+ResolvedGeometry Reader::resolve_instance(const json& g, const std::string& where) const {
+  const auto t = g.find("template");
+  if (t == g.end() || !t->is_number_integer() || templates_ == nullptr || t->get<long long>() < 0 ||
+      static_cast<std::size_t>(t->get<long long>()) >= templates_->size()) {
+    throw InputError(where + ": GeometryInstance refers to a missing geometry template");
+  }
+  const json& tmpl = (*templates_)[t->get<std::size_t>()];
+  const auto bd = g.find("boundaries");
+  if (bd == g.end() || !bd->is_array() || bd->empty() || !(*bd)[0].is_number_integer()) {
+    throw InputError(where + ": GeometryInstance needs \"boundaries\": [reference vertex]");
+  }
+  ResolvedGeometry out;
+  out.vertices.pool = &template_vertices_;
+  out.vertices.instance = true;
+  const long long ref = (*bd)[0].get<long long>();
+  if (ref < 0 || static_cast<std::size_t>(ref) >= vertices_.size()) {
+    throw InputError(where + ": reference vertex index " + std::to_string(ref) + " out of range (" +
+                     std::to_string(vertices_.size()) + " vertices)");
+  }
+  out.vertices.reference = vertices_[static_cast<std::size_t>(ref)];
+  const auto m = g.find("transformationMatrix");
+  if (m == g.end() || !m->is_array() || m->size() != 16) {
+    throw InputError(where + ": \"transformationMatrix\" must have 16 numbers");
+  }
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      out.vertices.matrix(r, c) = finite_number((*m)[static_cast<std::size_t>(4 * r + c)],
+                                                where + ": \"transformationMatrix\"");
+    }
+  }
+  if (!tmpl.is_object()) throw InputError(where + ": geometry template is not an object");
+  out.type = tmpl.value("type", std::string());
+  const auto tb = tmpl.find("boundaries");
+  if (tb == tmpl.end()) throw InputError(where + ": geometry template has no boundaries");
+  out.boundaries = &*tb;
+  return out;
+}
+
 void Reader::mesh_geometry(const json& g, const std::string& id, std::size_t gi,
                            Building& b) const {
   const std::string where = name_ + ": CityObject \"" + id + "\" geometry " + std::to_string(gi);
-  const std::string type = g.value("type", std::string());
-
-  // Vertex lookup: the file's vertices, or a template's vertices placed by the instance.
-  const json* boundaries = nullptr;
-  std::string geom_type = type;
-  bool instance = false;
-  Eigen::Matrix4d matrix = Eigen::Matrix4d::Identity();
-  Eigen::Vector3d reference = Eigen::Vector3d::Zero();
-  if (type == "GeometryInstance") {
-    instance = true;
-    const auto t = g.find("template");
-    if (t == g.end() || !t->is_number_integer() || templates_ == nullptr ||
-        t->get<long long>() < 0 ||
-        static_cast<std::size_t>(t->get<long long>()) >= templates_->size()) {
-      throw InputError(where + ": GeometryInstance refers to a missing geometry template");
-    }
-    const json& tmpl = (*templates_)[t->get<std::size_t>()];
-    const auto bd = g.find("boundaries");
-    if (bd == g.end() || !bd->is_array() || bd->empty() || !(*bd)[0].is_number_integer()) {
-      throw InputError(where + ": GeometryInstance needs \"boundaries\": [reference vertex]");
-    }
-    const long long ref = (*bd)[0].get<long long>();
-    if (ref < 0 || static_cast<std::size_t>(ref) >= vertices_.size()) {
-      throw InputError(where + ": reference vertex index " + std::to_string(ref) +
-                       " out of range (" + std::to_string(vertices_.size()) + " vertices)");
-    }
-    reference = vertices_[static_cast<std::size_t>(ref)];
-    const auto m = g.find("transformationMatrix");
-    if (m == g.end() || !m->is_array() || m->size() != 16) {
-      throw InputError(where + ": \"transformationMatrix\" must have 16 numbers");
-    }
-    for (int r = 0; r < 4; ++r) {
-      for (int c = 0; c < 4; ++c) {
-        matrix(r, c) = finite_number((*m)[static_cast<std::size_t>(4 * r + c)],
-                                     where + ": \"transformationMatrix\"");
-      }
-    }
-    if (!tmpl.is_object()) throw InputError(where + ": geometry template is not an object");
-    geom_type = tmpl.value("type", std::string());
-    const auto tb = tmpl.find("boundaries");
-    if (tb == tmpl.end()) throw InputError(where + ": geometry template has no boundaries");
-    boundaries = &*tb;
+  ResolvedGeometry geom;
+  if (g.value("type", std::string()) == "GeometryInstance") {
+    geom = resolve_instance(g, where);
   } else {
     const auto bd = g.find("boundaries");
     if (bd == g.end()) throw InputError(where + ": no \"boundaries\"");
-    boundaries = &*bd;
+    geom.type = g.value("type", std::string());
+    geom.boundaries = &*bd;
+    geom.vertices.pool = &vertices_;
   }
-
-  auto vertex = [&](const json& index) -> Eigen::Vector3d {
-    if (!index.is_number_integer()) throw InputError(where + ": vertex index is not an integer");
-    const long long k = index.get<long long>();
-    const auto& pool = instance ? template_vertices_ : vertices_;
-    if (k < 0 || static_cast<std::size_t>(k) >= pool.size()) {
-      throw InputError(where + ": vertex index " + std::to_string(k) + " out of range (" +
-                       std::to_string(pool.size()) +
-                       (instance ? " template vertices)" : " vertices)"));
-    }
-    const Eigen::Vector3d& v = pool[static_cast<std::size_t>(k)];
-    if (!instance) return v;
-    const Eigen::Vector4d q = matrix * Eigen::Vector4d(v.x(), v.y(), v.z(), 1.0);
-    if (q.w() == 0.0) throw InputError(where + ": transformationMatrix maps a vertex to infinity");
-    return q.head<3>() / q.w() + reference;
-  };
-
-  auto surface = [&](const json& s) {
-    if (!s.is_array() || s.empty()) throw InputError(where + ": malformed surface");
-    Ring outer;
-    std::vector<Ring> holes;
-    for (std::size_t r = 0; r < s.size(); ++r) {
-      if (!s[r].is_array()) throw InputError(where + ": malformed ring");
-      Ring ring;
-      ring.reserve(s[r].size());
-      for (const json& index : s[r]) ring.push_back(vertex(index));
-      if (r == 0) {
-        outer = std::move(ring);
-      } else {
-        holes.push_back(std::move(ring));
-      }
-    }
-    triangulate_polygon(outer, holes, b.vertices, b.triangles);
-  };
-  auto shell = [&](const json& sh) {
-    if (!sh.is_array()) throw InputError(where + ": malformed shell");
-    for (const json& s : sh) surface(s);
-  };
-  auto solid = [&](const json& so) {
-    if (!so.is_array()) throw InputError(where + ": malformed solid");
-    for (const json& sh : so) shell(sh);
-  };
-
-  if (!boundaries->is_array()) throw InputError(where + ": \"boundaries\" is not an array");
-  if (geom_type == "MultiSurface" || geom_type == "CompositeSurface") {
-    shell(*boundaries);
-  } else if (geom_type == "Solid") {
-    solid(*boundaries);
-  } else if (geom_type == "MultiSolid" || geom_type == "CompositeSolid") {
-    for (const json& so : *boundaries) solid(so);
+  const json& boundaries = *geom.boundaries;
+  if (!boundaries.is_array()) throw InputError(where + ": \"boundaries\" is not an array");
+  const Mesher mesh(geom.vertices, where, b);
+  if (geom.type == "MultiSurface" || geom.type == "CompositeSurface") {
+    mesh.shell(boundaries);
+  } else if (geom.type == "Solid") {
+    mesh.solid(boundaries);
+  } else if (geom.type == "MultiSolid" || geom.type == "CompositeSolid") {
+    for (const json& so : boundaries) mesh.solid(so);
   } else {
-    throw InputError(where + ": unsupported geometry type \"" + geom_type + "\"");
+    throw InputError(where + ": unsupported geometry type \"" + geom.type + "\"");
   }
 }
 
-SourceModel Reader::read() {
-  SourceModel model;
+void Reader::read_version(SourceModel& model) const {
   const std::string version = root_.contains("version") && root_["version"].is_string()
                                   ? root_["version"].get<std::string>()
                                   : std::string();
@@ -337,103 +422,86 @@ SourceModel Reader::read() {
     model.warnings.push_back(name_ + ": CityJSON version " + version +
                              " is not one of 1.0, 1.1, 2.0; reading it as 2.0");
   }
+}
+
+std::vector<std::pair<std::size_t, double>> Reader::lod_candidates(
+    const std::string& id, const json& geoms, std::set<double>& lods_present) const {
+  std::vector<std::pair<std::size_t, double>> candidates;
+  for (std::size_t gi = 0; gi < geoms.size(); ++gi) {
+    const json& g = geoms[gi];
+    if (!g.is_object()) {
+      throw InputError(name_ + ": CityObject \"" + id + "\" geometry " + std::to_string(gi) +
+                       " is not an object");
+    }
+    const std::string gt = g.value("type", std::string());
+    if (!is_meshable(gt)) continue;
+    std::optional<double> lod = lod_value(g);
+    if (gt == "GeometryInstance" && templates_ != nullptr) {
+      const auto t = g.find("template");
+      if (t != g.end() && t->is_number_integer() && t->get<long long>() >= 0 &&
+          static_cast<std::size_t>(t->get<long long>()) < templates_->size()) {
+        lod = lod_value((*templates_)[t->get<std::size_t>()]);
+      }
+    }
+    const double l = lod.value_or(0.0);
+    lods_present.insert(l);
+    if (options_.lod && static_cast<int>(std::floor(l)) != *options_.lod) continue;
+    candidates.emplace_back(gi, l);
+  }
+  return candidates;
+}
+
+std::optional<Building> Reader::read_building(const std::string& id, const json& o,
+                                              const std::string& root_id,
+                                              std::set<double>& lods_present) const {
+  const auto geoms = o.find("geometry");
+  if (geoms == o.end() || !geoms->is_array() || geoms->empty()) return std::nullopt;
+  const auto candidates = lod_candidates(id, *geoms, lods_present);
+  if (candidates.empty()) return std::nullopt;
+  double best = -std::numeric_limits<double>::infinity();
+  for (const auto& c : candidates) best = std::max(best, c.second);
+  Building b;
+  b.id = id;
+  if (root_id != id) b.parent_id = root_id;
+  for (const auto& [gi, l] : candidates) {
+    if (l == best) mesh_geometry((*geoms)[gi], id, gi, b);
+  }
+  if (b.triangles.empty()) return std::nullopt;
+  detail::import_weld_identical_vertices(b);
+  read_attributes(o, b);
+  return b;
+}
+
+SourceModel Reader::read() {
+  SourceModel model;
+  read_version(model);
   const auto objects_it = root_.find("CityObjects");
   if (objects_it == root_.end() || !objects_it->is_object()) {
     throw InputError(name_ + ": no \"CityObjects\" object (not a valid CityJSON file)");
   }
   const json& objects = *objects_it;
-
   read_transform();
   read_vertices();
   read_templates();
   model.crs = read_crs(model);
-
-  // Surface geometry types this reader meshes; points and lines are skipped.
-  auto meshable = [](const std::string& t) {
-    return t == "MultiSurface" || t == "CompositeSurface" || t == "Solid" || t == "MultiSolid" ||
-           t == "CompositeSolid" || t == "GeometryInstance";
-  };
 
   std::set<std::string> roots;
   std::set<std::string> roots_emitted;
   std::set<double> lods_present;
   for (const auto& [id, o] : objects.items()) {
     if (!o.is_object()) throw InputError(name_ + ": CityObject \"" + id + "\" is not an object");
-    const std::string type = o.value("type", std::string());
-    if (!is_building_like(type)) continue;
+    if (!is_building_like(o.value("type", std::string()))) continue;
     const std::string root_id = root_building(id, objects);
     roots.insert(root_id);
-
-    const auto geoms = o.find("geometry");
-    if (geoms == o.end() || !geoms->is_array() || geoms->empty()) continue;
-
-    // Each geometry's LoD (an instance takes its template's).
-    std::vector<std::pair<std::size_t, double>> candidates;
-    for (std::size_t gi = 0; gi < geoms->size(); ++gi) {
-      const json& g = (*geoms)[gi];
-      if (!g.is_object()) {
-        throw InputError(name_ + ": CityObject \"" + id + "\" geometry " + std::to_string(gi) +
-                         " is not an object");
-      }
-      const std::string gt = g.value("type", std::string());
-      if (!meshable(gt)) continue;
-      std::optional<double> lod = lod_value(g);
-      if (gt == "GeometryInstance" && templates_ != nullptr) {
-        const auto t = g.find("template");
-        if (t != g.end() && t->is_number_integer() && t->get<long long>() >= 0 &&
-            static_cast<std::size_t>(t->get<long long>()) < templates_->size()) {
-          lod = lod_value((*templates_)[t->get<std::size_t>()]);
-        }
-      }
-      const double l = lod.value_or(0.0);
-      lods_present.insert(l);
-      if (options_.lod && static_cast<int>(std::floor(l)) != *options_.lod) continue;
-      candidates.emplace_back(gi, l);
-    }
-    if (candidates.empty()) continue;
-    double best = -std::numeric_limits<double>::infinity();
-    for (const auto& c : candidates) best = std::max(best, c.second);
-
-    Building b;
-    b.id = id;
-    if (root_id != id) b.parent_id = root_id;
-    for (const auto& [gi, l] : candidates) {
-      if (l == best) mesh_geometry((*geoms)[gi], id, gi, b);
-    }
-    if (b.triangles.empty()) continue;
-    detail::import_weld_identical_vertices(b);
-
-    if (const auto attrs = o.find("attributes"); attrs != o.end() && attrs->is_object()) {
-      if (const auto h = attrs->find("measuredHeight"); h != attrs->end()) {
-        if (h->is_number()) {
-          b.height_m = h->get<double>();
-        } else if (h->is_string()) {
-          b.height_m = detail::import_parse_double(h->get<std::string>());
-        }
-      }
-      if (const auto s = attrs->find("storeysAboveGround"); s != attrs->end()) {
-        double v = std::numeric_limits<double>::quiet_NaN();
-        if (s->is_number()) {
-          v = s->get<double>();
-        } else if (s->is_string()) {
-          v = detail::import_parse_double(s->get<std::string>());
-        }
-        if (std::isfinite(v) && v >= 0 && v < 1e6) b.storeys = static_cast<int>(std::lround(v));
-      }
-    }
+    auto b = read_building(id, o, root_id, lods_present);
+    if (!b) continue;
     roots_emitted.insert(root_id);
-    model.buildings.push_back(std::move(b));
+    model.buildings.push_back(std::move(*b));
   }
 
   if (model.buildings.empty()) {
     if (roots.empty()) throw InputError(name_ + ": no buildings found");
-    std::string lods;
-    for (double l : lods_present) {
-      std::string t = std::to_string(l);
-      t.erase(t.find_last_not_of('0') + 1);
-      if (!t.empty() && t.back() == '.') t.pop_back();
-      lods += (lods.empty() ? "" : ", ") + t;
-    }
+    const std::string lods = lod_list(lods_present);
     if (options_.lod) {
       throw InputError(name_ + ": no buildings found at LoD " + std::to_string(*options_.lod) +
                        " (LoDs present: " + (lods.empty() ? "none" : lods) + ")");

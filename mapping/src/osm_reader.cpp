@@ -218,49 +218,76 @@ double signed_area2(const std::vector<Point2>& pts) {
   return a;
 }
 
-/// Appends the closed prism of one outer ring with its holes to `b`. Returns false when the
-/// footprint is degenerate (fewer than three points or zero area), adding nothing.
-bool extrude(std::vector<Point2> outer, std::vector<std::vector<Point2>> holes, double base_m,
-             double top_m, Building& b) {
-  if (outer.size() < 3 || signed_area2(outer) == 0) return false;
-  // Outer counter-clockwise (seen from above), holes clockwise: then the walls below, built
-  // edge by edge, face outwards for both kinds of ring.
+/// Drops degenerate holes and orients the rings: outer counter-clockwise (seen from above),
+/// holes clockwise. Then walls built edge by edge face outwards for both kinds of ring.
+void orient_rings(std::vector<Point2>& outer, std::vector<std::vector<Point2>>& holes) {
   if (signed_area2(outer) < 0) std::reverse(outer.begin(), outer.end());
-  const std::size_t vertices_before = b.vertices.size();
-  const std::size_t triangles_before = b.triangles.size();
   std::erase_if(holes, [](const auto& h) { return h.size() < 3 || signed_area2(h) == 0; });
   for (auto& h : holes) {
     if (signed_area2(h) > 0) std::reverse(h.begin(), h.end());
   }
+}
 
-  // Index of each footprint point's bottom vertex; its top vertex follows it.
-  std::map<std::pair<double, double>, std::uint32_t> index_of;
-  auto add_column = [&](const Point2& p) {
+/// The vertical columns of a prism in `b`: each footprint point has a bottom vertex at the
+/// base and, right after it, a top vertex.
+class Columns {
+ public:
+  Columns(Building& b, double base_m, double top_m) : b_(b), base_m_(base_m), top_m_(top_m) {}
+
+  /// Index of p's bottom vertex, adding the column when p is new.
+  std::uint32_t add(const Point2& p) {
     const auto key = std::make_pair(p.x(), p.y());
-    if (auto it = index_of.find(key); it != index_of.end()) return it->second;
-    const auto i = static_cast<std::uint32_t>(b.vertices.size());
-    b.vertices.emplace_back(p.x(), p.y(), base_m);
-    b.vertices.emplace_back(p.x(), p.y(), top_m);
-    index_of.emplace(key, i);
+    if (auto it = index_of_.find(key); it != index_of_.end()) return it->second;
+    const auto i = static_cast<std::uint32_t>(b_.vertices.size());
+    b_.vertices.emplace_back(p.x(), p.y(), base_m_);
+    b_.vertices.emplace_back(p.x(), p.y(), top_m_);
+    index_of_.emplace(key, i);
     return i;
-  };
+  }
 
-  auto add_walls = [&](const std::vector<Point2>& ring) {
-    std::vector<std::uint32_t> idx;
-    idx.reserve(ring.size());
-    for (const auto& p : ring) idx.push_back(add_column(p));
-    for (std::size_t i = 0, n = idx.size(); i < n; ++i) {
-      const std::uint32_t b0 = idx[i], b1 = idx[(i + 1) % n];
-      const std::uint32_t t0 = b0 + 1, t1 = b1 + 1;
-      // (b0, b1, t1) has normal edge x up: to the right of the edge, i.e. outwards.
-      b.triangles.push_back({b0, b1, t1});
-      b.triangles.push_back({b0, t1, t0});
+  /// The column a triangulation vertex at (x, y) belongs to: exact match first, nearest
+  /// within kWeldToleranceDeg otherwise (in case the triangulator reprojected it), else new.
+  std::uint32_t weld(double x, double y) {
+    auto it = index_of_.find(std::make_pair(x, y));
+    if (it == index_of_.end()) {
+      double best = kWeldToleranceDeg;
+      for (auto jt = index_of_.begin(); jt != index_of_.end(); ++jt) {
+        const double d = std::hypot(jt->first.first - x, jt->first.second - y);
+        if (d <= best) {
+          best = d;
+          it = jt;
+        }
+      }
     }
-  };
-  add_walls(outer);
-  for (const auto& h : holes) add_walls(h);
+    return it != index_of_.end() ? it->second : add(Point2(x, y));
+  }
 
-  // Top face: triangulated at the top height, keeps the outer ring's (upward) orientation.
+ private:
+  static constexpr double kWeldToleranceDeg = 1e-9;
+  Building& b_;
+  double base_m_, top_m_;
+  std::map<std::pair<double, double>, std::uint32_t> index_of_;
+};
+
+/// Two triangles per edge of the ring, between its columns.
+void add_walls(const std::vector<Point2>& ring, Columns& columns, Building& b) {
+  std::vector<std::uint32_t> idx;
+  idx.reserve(ring.size());
+  for (const auto& p : ring) idx.push_back(columns.add(p));
+  for (std::size_t i = 0, n = idx.size(); i < n; ++i) {
+    const std::uint32_t b0 = idx[i], b1 = idx[(i + 1) % n];
+    const std::uint32_t t0 = b0 + 1, t1 = b1 + 1;
+    // (b0, b1, t1) has normal edge x up: to the right of the edge, i.e. outwards.
+    b.triangles.push_back({b0, b1, t1});
+    b.triangles.push_back({b0, t1, t0});
+  }
+}
+
+/// Top and bottom faces: the footprint triangulated once, welded onto the columns; the top
+/// keeps the outer ring's (upward) orientation, the bottom is reversed. False when the
+/// triangulation is empty (nothing added).
+bool add_caps(const std::vector<Point2>& outer, const std::vector<std::vector<Point2>>& holes,
+              double top_m, Columns& columns, Building& b) {
   auto to_ring = [&](const std::vector<Point2>& pts) {
     Ring r;
     r.reserve(pts.size());
@@ -273,35 +300,34 @@ bool extrude(std::vector<Point2> outer, std::vector<std::vector<Point2>> holes, 
   std::vector<Eigen::Vector3d> tv;
   std::vector<TriangleIndices> tt;
   triangulate_polygon(to_ring(outer), hole_rings, tv, tt);
-  if (tt.empty()) {  // no cap: drop the walls too rather than leave an open prism
-    b.vertices.resize(vertices_before);
-    b.triangles.resize(triangles_before);
-    return false;
-  }
-
-  // Weld the triangulation's vertices onto the wall columns (exact match first, nearest
-  // within 1e-9 degrees otherwise, in case the triangulator reprojected them).
+  if (tt.empty()) return false;
   std::vector<std::uint32_t> weld(tv.size());
-  for (std::size_t i = 0; i < tv.size(); ++i) {
-    const auto key = std::make_pair(tv[i].x(), tv[i].y());
-    auto it = index_of.find(key);
-    if (it == index_of.end()) {
-      double best = 1e-9;
-      for (auto jt = index_of.begin(); jt != index_of.end(); ++jt) {
-        const double d = std::hypot(jt->first.first - key.first, jt->first.second - key.second);
-        if (d <= best) {
-          best = d;
-          it = jt;
-        }
-      }
-    }
-    weld[i] = it != index_of.end() ? it->second : add_column(Point2(tv[i].x(), tv[i].y()));
-  }
+  for (std::size_t i = 0; i < tv.size(); ++i) weld[i] = columns.weld(tv[i].x(), tv[i].y());
   for (const auto& t : tt) {
     const std::uint32_t a = weld[t[0]], c = weld[t[1]], d = weld[t[2]];
     if (a == c || c == d || a == d) continue;
     b.triangles.push_back({a + 1, c + 1, d + 1});  // top, facing up
     b.triangles.push_back({a, d, c});              // bottom, reversed: facing down
+  }
+  return true;
+}
+
+/// Appends the closed prism of one outer ring with its holes to `b`. Returns false when the
+/// footprint is degenerate (fewer than three points or zero area), adding nothing.
+bool extrude(std::vector<Point2> outer, std::vector<std::vector<Point2>> holes, double base_m,
+             double top_m, Building& b) {
+  if (outer.size() < 3 || signed_area2(outer) == 0) return false;
+  orient_rings(outer, holes);
+  const std::size_t vertices_before = b.vertices.size();
+  const std::size_t triangles_before = b.triangles.size();
+  Columns columns(b, base_m, top_m);
+  add_walls(outer, columns, b);
+  for (const auto& h : holes) add_walls(h, columns, b);
+  if (!add_caps(outer, holes, top_m, columns, b)) {
+    // No cap: drop the walls too rather than leave an open prism.
+    b.vertices.resize(vertices_before);
+    b.triangles.resize(triangles_before);
+    return false;
   }
   return true;
 }
@@ -332,9 +358,8 @@ std::string osm_format_of(const std::filesystem::path& file) {
   return "osm";  // .osm, .xml and anything else: OSM XML
 }
 
-}  // namespace
-
-SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& options) {
+/// Throws when the file is missing or empty, or the height options are not positive finite.
+void check_osm_input(const std::filesystem::path& file, const ImportOptions& options) {
   const std::string name = file.string();
   std::error_code ec;
   const auto size = std::filesystem::file_size(file, ec);
@@ -344,103 +369,71 @@ SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& opt
       !(options.default_height_m > 0) || !std::isfinite(options.default_height_m)) {
     throw RangeError("storey and default heights must be positive and finite");
   }
+}
 
-  const std::string fmt = osm_format_of(file);
-  SourceModel model;
-  model.format = fmt == "pbf" ? "OSM PBF" : "OSM XML";
-  model.crs = "OGC:CRS84";
+/// Way id -> the id ("w...") of the outline way of the type=building relation it is a part of.
+using PartParents = std::unordered_map<osmium::object_id_type, std::string>;
 
-  osmium::memory::Buffer buffer;
-  try {
-    buffer = osmium::io::read_file(osmium::io::File{name, fmt});
-  } catch (const std::exception& e) {
-    throw InputError(name + ": " + e.what());
+/// Records the parts of a type=building relation under its outline way (if it has one).
+void add_building_parts(const osmium::Relation& rel, PartParents& part_parent) {
+  const char* type = rel.tags().get_value_by_key("type");
+  if (type == nullptr || std::string_view(type) != "building") return;
+  std::string outline;
+  for (const auto& m : rel.members()) {
+    if (m.type() == osmium::item_type::way && std::string_view(m.role()) == "outline") {
+      outline = "w" + std::to_string(m.ref());
+    }
   }
+  if (outline.empty()) return;
+  for (const auto& m : rel.members()) {
+    if (m.type() == osmium::item_type::way && std::string_view(m.role()) == "part") {
+      part_parent.emplace(m.ref(), outline);
+    }
+  }
+}
 
-  // Parts of type=building relations get the relation's outline way as parent.
-  std::unordered_map<osmium::object_id_type, std::string> part_parent;
-  using Index = osmium::index::map::FlexMem<osmium::unsigned_object_id_type, osmium::Location>;
+/// The objects the area assembler builds areas of: building and building:part, not "no".
+osmium::TagsFilter building_filter() {
   osmium::TagsFilter filter{false};
   filter.add_rule(false, osmium::TagMatcher{"building", "no"});
   filter.add_rule(true, osmium::TagMatcher{"building"});
   filter.add_rule(false, osmium::TagMatcher{"building:part", "no"});
   filter.add_rule(true, osmium::TagMatcher{"building:part"});
-  osmium::area::Assembler::config_type assembler_config;
-  assembler_config.create_empty_areas = false;
-  osmium::area::MultipolygonManager<osmium::area::Assembler> mp_manager{assembler_config, filter};
+  return filter;
+}
 
-  std::set<osmium::object_id_type> done_ways, done_relations;
-  CandidateHandler candidates;
-
-  auto on_areas = [&](osmium::memory::Buffer&& areas) {
-    for (const auto& area : areas.select<osmium::Area>()) {
-      const bool from_way = area.from_way();
-      const osmium::object_id_type oid = area.orig_id();
-      (from_way ? done_ways : done_relations).insert(oid);
-      Building b;
-      b.id = (from_way ? "w" : "r") + std::to_string(oid);
-      const std::string where = name + ": " + b.id;
-      if (from_way) {
-        if (auto it = part_parent.find(oid); it != part_parent.end()) b.parent_id = it->second;
-      }
-      const Heights h = resolve_heights(area.tags(), where, options, model.warnings);
-      b.height_m = h.top_m;
-      b.storeys = h.storeys;
-      bool any = false;
-      for (const auto& outer : area.outer_rings()) {
-        std::vector<std::vector<Point2>> holes;
-        for (const auto& inner : area.inner_rings(outer)) holes.push_back(ring_points(inner));
-        any = extrude(ring_points(outer), std::move(holes), h.base_m, h.top_m, b) || any;
-      }
-      if (!any || b.triangles.empty()) {
-        model.warnings.push_back(where + ": degenerate footprint (zero area), skipped");
-        continue;
-      }
-      model.buildings.push_back(std::move(b));
-    }
-  };
-
-  try {
-    for (const auto& rel : buffer.select<osmium::Relation>()) {
-      mp_manager.relation(rel);
-      const char* type = rel.tags().get_value_by_key("type");
-      if (type != nullptr && std::string_view(type) == "building") {
-        std::string outline;
-        for (const auto& m : rel.members()) {
-          if (m.type() == osmium::item_type::way && std::string_view(m.role()) == "outline") {
-            outline = "w" + std::to_string(m.ref());
-          }
-        }
-        if (!outline.empty()) {
-          for (const auto& m : rel.members()) {
-            if (m.type() == osmium::item_type::way && std::string_view(m.role()) == "part") {
-              part_parent.emplace(m.ref(), outline);
-            }
-          }
-        }
-      }
-    }
-    mp_manager.prepare_for_lookup();
-
-    // Sorted order: nodes before ways before relations, ids in osmium's order.
-    osmium::ObjectPointerCollection objects;
-    osmium::apply(buffer, objects);
-    objects.sort(osmium::object_order_type_id_version{});
-
-    Index positive, negative;
-    osmium::handler::NodeLocationsForWays<Index, Index> locations{positive, negative};
-    locations.ignore_errors();  // ways with missing nodes are reported as candidates below
-    osmium::apply(objects.begin(), objects.end(), locations, candidates,
-                  mp_manager.handler(on_areas));
-  } catch (const osmium::out_of_order_error& e) {
-    throw InputError(name + ": " + e.what() + " (duplicate object id " +
-                     std::to_string(e.object_id) + ")");
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(name + ": " + e.what());
+/// Turns one assembled area into a building of `model` (or a warning when degenerate).
+void add_area(const osmium::Area& area, const std::string& name, const ImportOptions& options,
+              const PartParents& part_parent, SourceModel& model) {
+  const bool from_way = area.from_way();
+  const osmium::object_id_type oid = area.orig_id();
+  Building b;
+  b.id = (from_way ? "w" : "r") + std::to_string(oid);
+  const std::string where = name + ": " + b.id;
+  if (from_way) {
+    if (auto it = part_parent.find(oid); it != part_parent.end()) b.parent_id = it->second;
   }
+  const Heights h = resolve_heights(area.tags(), where, options, model.warnings);
+  b.height_m = h.top_m;
+  b.storeys = h.storeys;
+  bool any = false;
+  for (const auto& outer : area.outer_rings()) {
+    std::vector<std::vector<Point2>> holes;
+    for (const auto& inner : area.inner_rings(outer)) holes.push_back(ring_points(inner));
+    any = extrude(ring_points(outer), std::move(holes), h.base_m, h.top_m, b) || any;
+  }
+  if (!any || b.triangles.empty()) {
+    model.warnings.push_back(where + ": degenerate footprint (zero area), skipped");
+    return;
+  }
+  model.buildings.push_back(std::move(b));
+}
 
+/// Warns about the building ways and relations that yielded no area.
+void warn_unassembled(const CandidateHandler& candidates,
+                      const std::set<osmium::object_id_type>& done_ways,
+                      const std::set<osmium::object_id_type>& done_relations,
+                      const std::string& name, SourceModel& model) {
   for (const auto id : candidates.ways_) {
     if (!done_ways.count(id)) {
       model.warnings.push_back(name + ": w" + std::to_string(id) +
@@ -456,9 +449,67 @@ SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& opt
                                "members or invalid rings), skipped");
     }
   }
-  if (model.buildings.empty()) {
-    model.warnings.push_back(name + ": no buildings found");
+}
+
+}  // namespace
+
+SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& options) {
+  check_osm_input(file, options);
+  const std::string name = file.string();
+  const std::string fmt = osm_format_of(file);
+  SourceModel model;
+  model.format = fmt == "pbf" ? "OSM PBF" : "OSM XML";
+  model.crs = "OGC:CRS84";
+
+  osmium::memory::Buffer buffer;
+  try {
+    buffer = osmium::io::read_file(osmium::io::File{name, fmt});
+  } catch (const std::exception& e) {
+    throw InputError(name + ": " + e.what());
   }
+
+  PartParents part_parent;
+  osmium::area::Assembler::config_type assembler_config;
+  assembler_config.create_empty_areas = false;
+  osmium::area::MultipolygonManager<osmium::area::Assembler> mp_manager{assembler_config,
+                                                                        building_filter()};
+  std::set<osmium::object_id_type> done_ways, done_relations;
+  CandidateHandler candidates;
+  auto on_areas = [&](osmium::memory::Buffer&& areas) {
+    for (const auto& area : areas.select<osmium::Area>()) {
+      (area.from_way() ? done_ways : done_relations).insert(area.orig_id());
+      add_area(area, name, options, part_parent, model);
+    }
+  };
+
+  try {
+    // First pass: relations (multipolygon members, building parts); second: everything in
+    // sorted order (nodes before ways before relations, ids in osmium's order).
+    for (const auto& rel : buffer.select<osmium::Relation>()) {
+      mp_manager.relation(rel);
+      add_building_parts(rel, part_parent);
+    }
+    mp_manager.prepare_for_lookup();
+    osmium::ObjectPointerCollection objects;
+    osmium::apply(buffer, objects);
+    objects.sort(osmium::object_order_type_id_version{});
+    using Index = osmium::index::map::FlexMem<osmium::unsigned_object_id_type, osmium::Location>;
+    Index positive, negative;
+    osmium::handler::NodeLocationsForWays<Index, Index> locations{positive, negative};
+    locations.ignore_errors();  // ways with missing nodes are reported as candidates below
+    osmium::apply(objects.begin(), objects.end(), locations, candidates,
+                  mp_manager.handler(on_areas));
+  } catch (const osmium::out_of_order_error& e) {
+    throw InputError(name + ": " + e.what() + " (duplicate object id " +
+                     std::to_string(e.object_id) + ")");
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(name + ": " + e.what());
+  }
+
+  warn_unassembled(candidates, done_ways, done_relations, name, model);
+  if (model.buildings.empty()) model.warnings.push_back(name + ": no buildings found");
   return model;
 }
 

@@ -219,93 +219,125 @@ struct Atlas::Impl {
     if (map) ::munmap(map, bytes);
   }
   [[noreturn]] void fail(const std::string& what) const { throw InputError(file + ": " + what); }
+
+  const unsigned char* base() const { return static_cast<const unsigned char*>(map); }
+  /// Maps the whole file read-only (it must be at least a header and a digest long).
+  void map_file(const std::filesystem::path& path);
+  /// The header, once magic, version, sizes and the SHA-256 of the whole file check out.
+  FileHeader read_header();
+  /// Bundle id (checked against `expected` unless empty), origin, grid and time step.
+  void read_identity(const FileHeader& h, const std::string& expected);
+  /// Checks the grid values and that the header's counts give exactly the file's size.
+  void check_grid(const FileHeader& h) const;
+  /// The slot table, each slot's column offsets and cell ranges checked.
+  void read_slots(const FileHeader& h);
+  /// One slot's column offsets `off` (columns + 1) into its `count` ranges `rng`: in order,
+  /// and each column's ranges non-empty, inside [0, nz] and strictly increasing.
+  void check_columns(const std::string& where, const std::uint32_t* off, const CellRange* rng,
+                     std::uint64_t cols, std::uint32_t nz, std::uint64_t count) const;
 };
 
-Atlas::Atlas() : impl_(std::make_unique<Impl>()) {}
-Atlas::~Atlas() = default;
-Atlas::Atlas(Atlas&&) noexcept = default;
-Atlas& Atlas::operator=(Atlas&&) noexcept = default;
-
-Atlas Atlas::open(const std::filesystem::path& file, const std::string& expected_bundle_id) {
-  Atlas atlas;
-  Impl& m = *atlas.impl_;
-  m.file = file.string();
-  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) m.fail(std::string("cannot open shadow atlas: ") + std::strerror(errno));
+void Atlas::Impl::map_file(const std::filesystem::path& path) {
+  file = path.string();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) fail(std::string("cannot open shadow atlas: ") + std::strerror(errno));
   struct stat st {};
   if (::fstat(fd, &st) != 0) {
     ::close(fd);
-    m.fail(std::string("cannot stat: ") + std::strerror(errno));
+    fail(std::string("cannot stat: ") + std::strerror(errno));
   }
-  m.bytes = static_cast<std::size_t>(st.st_size);
-  if (m.bytes < sizeof(FileHeader) + kDigestBytes) {
+  bytes = static_cast<std::size_t>(st.st_size);
+  if (bytes < sizeof(FileHeader) + kDigestBytes) {
     ::close(fd);
-    m.fail("not a shadow atlas: " + std::to_string(m.bytes) + " bytes, shorter than the header");
+    fail("not a shadow atlas: " + std::to_string(bytes) + " bytes, shorter than the header");
   }
-  m.map = ::mmap(nullptr, m.bytes, PROT_READ, MAP_PRIVATE, fd, 0);
+  map = ::mmap(nullptr, bytes, PROT_READ, MAP_PRIVATE, fd, 0);
   ::close(fd);
-  if (m.map == MAP_FAILED) {
-    m.map = nullptr;
-    m.fail(std::string("cannot map: ") + std::strerror(errno));
+  if (map == MAP_FAILED) {
+    map = nullptr;
+    fail(std::string("cannot map: ") + std::strerror(errno));
   }
-  const auto* base = static_cast<const unsigned char*>(m.map);
+}
 
+FileHeader Atlas::Impl::read_header() {
   FileHeader h;
-  std::memcpy(&h, base, sizeof h);
-  if (std::memcmp(h.magic, kMagic, 8) != 0) m.fail("not a shadow atlas (bad magic)");
+  std::memcpy(&h, base(), sizeof h);
+  if (std::memcmp(h.magic, kMagic, 8) != 0) fail("not a shadow atlas (bad magic)");
   if (h.version != kAtlasFormatVersion) {
-    m.fail("atlas format version " + std::to_string(h.version) + ", this program reads " +
-           std::to_string(kAtlasFormatVersion));
+    fail("atlas format version " + std::to_string(h.version) + ", this program reads " +
+         std::to_string(kAtlasFormatVersion));
   }
-  if (h.header_bytes != sizeof(FileHeader)) m.fail("header size field is wrong");
-  if (h.file_bytes != m.bytes) {
-    m.fail("truncated or extended: " + std::to_string(m.bytes) + " bytes, header says " +
-           std::to_string(h.file_bytes));
+  if (h.header_bytes != sizeof(FileHeader)) fail("header size field is wrong");
+  if (h.file_bytes != bytes) {
+    fail("truncated or extended: " + std::to_string(bytes) + " bytes, header says " +
+         std::to_string(h.file_bytes));
   }
   // Checksum before anything else is trusted.
-  {
-    Sha256 sha;
-    sha.update(base, m.bytes - kDigestBytes);
-    const auto d = sha.digest();
-    if (std::memcmp(d.data(), base + m.bytes - kDigestBytes, kDigestBytes) != 0) {
-      m.fail("checksum mismatch (SHA-256): the file is corrupted");
-    }
-    m.sha256 = to_hex(d.data(), d.size());
+  Sha256 sha;
+  sha.update(base(), bytes - kDigestBytes);
+  const auto d = sha.digest();
+  if (std::memcmp(d.data(), base() + bytes - kDigestBytes, kDigestBytes) != 0) {
+    fail("checksum mismatch (SHA-256): the file is corrupted");
   }
+  sha256 = to_hex(d.data(), d.size());
+  return h;
+}
+
+void Atlas::Impl::read_identity(const FileHeader& h, const std::string& expected) {
   if (h.bundle_id[63] != '\0' && std::memchr(h.bundle_id, '\0', 64) == nullptr) {
-    m.bundle_id.assign(h.bundle_id, 64);
+    bundle_id.assign(h.bundle_id, 64);
   } else {
-    m.bundle_id.assign(h.bundle_id, ::strnlen(h.bundle_id, 64));
+    bundle_id.assign(h.bundle_id, ::strnlen(h.bundle_id, 64));
   }
-  if (!expected_bundle_id.empty() && m.bundle_id != expected_bundle_id) {
-    m.fail("built for bundle '" + m.bundle_id + "', not for bundle '" + expected_bundle_id + "'");
+  if (!expected.empty() && bundle_id != expected) {
+    fail("built for bundle '" + bundle_id + "', not for bundle '" + expected + "'");
   }
-  m.origin = {h.origin_lat_deg, h.origin_lon_deg, h.origin_h_m};
-  m.grid = {h.x_min_m, h.y_min_m, h.z0_m, h.resolution_m, h.nx, h.ny, h.nz};
+  origin = {h.origin_lat_deg, h.origin_lon_deg, h.origin_h_m};
+  grid = {h.x_min_m, h.y_min_m, h.z0_m, h.resolution_m, h.nx, h.ny, h.nz};
+}
+
+void Atlas::Impl::check_grid(const FileHeader& h) const {
   if (!(h.resolution_m > 0) || !std::isfinite(h.resolution_m) || !std::isfinite(h.x_min_m) ||
       !std::isfinite(h.y_min_m) || !std::isfinite(h.z0_m) || !std::isfinite(h.mesh_top_z_m) ||
       !std::isfinite(h.step_s) || h.step_s < 0) {
-    m.fail("header holds a non-finite or non-positive grid value");
+    fail("header holds a non-finite or non-positive grid value");
   }
-  if (h.nx == 0 || h.ny == 0 || h.nz == 0 || h.nz > 65535) m.fail("header grid size is invalid");
+  if (h.nx == 0 || h.ny == 0 || h.nz == 0 || h.nz > 65535) fail("header grid size is invalid");
   const std::uint64_t cols = std::uint64_t{h.nx} * h.ny;
-  if (cols >= (std::uint64_t{1} << 32)) m.fail("header grid has too many columns");
+  if (cols >= (std::uint64_t{1} << 32)) fail("header grid has too many columns");
   // Sizes in 128 bits would be overkill: every factor is bounded by the file size first.
-  if (h.slot_count > m.bytes / sizeof(FileSlot) || h.range_count > m.bytes / 4 ||
-      cols > m.bytes / 4) {
-    m.fail("header counts exceed the file size");
+  if (h.slot_count > bytes / sizeof(FileSlot) || h.range_count > bytes / 4 || cols > bytes / 4) {
+    fail("header counts exceed the file size");
   }
-  if (expected_file_bytes(h.slot_count, cols, h.range_count) != m.bytes) {
-    m.fail("size mismatch: header counts need " +
-           std::to_string(expected_file_bytes(h.slot_count, cols, h.range_count)) +
-           " bytes, the file has " + std::to_string(m.bytes));
+  if (expected_file_bytes(h.slot_count, cols, h.range_count) != bytes) {
+    fail("size mismatch: header counts need " +
+         std::to_string(expected_file_bytes(h.slot_count, cols, h.range_count)) +
+         " bytes, the file has " + std::to_string(bytes));
   }
-  m.inv_res = 1.0 / h.resolution_m;
-  m.mesh_top = h.mesh_top_z_m;
-  m.step_s = h.step_s;
-  m.top_covers_mesh = m.grid.z_top_m() >= m.mesh_top;
+}
 
-  const unsigned char* table = base + sizeof(FileHeader);
+void Atlas::Impl::check_columns(const std::string& where, const std::uint32_t* off,
+                                const CellRange* rng, std::uint64_t cols, std::uint32_t nz,
+                                std::uint64_t count) const {
+  if (off[0] != 0 || off[cols] != count) fail(where + "column offsets do not span");
+  for (std::uint64_t c = 0; c < cols; ++c) {
+    if (off[c + 1] < off[c] || off[c + 1] > count) {
+      fail(where + "column offset " + std::to_string(c) + " out of order or range");
+    }
+    std::uint32_t prev_end = 0;
+    for (std::uint32_t r = off[c]; r < off[c + 1]; ++r) {
+      const CellRange cr = rng[r];
+      if (!(cr.k0 < cr.k1) || cr.k1 > nz || (r > off[c] && cr.k0 <= prev_end)) {
+        fail(where + "column " + std::to_string(c) + " has an invalid cell range");
+      }
+      prev_end = cr.k1;
+    }
+  }
+}
+
+void Atlas::Impl::read_slots(const FileHeader& h) {
+  const std::uint64_t cols = std::uint64_t{h.nx} * h.ny;
+  const unsigned char* table = base() + sizeof(FileHeader);
   const auto* offsets =
       reinterpret_cast<const std::uint32_t*>(table + h.slot_count * sizeof(FileSlot));
   const auto* ranges =
@@ -317,34 +349,40 @@ Atlas Atlas::open(const std::filesystem::path& file, const std::string& expected
     const std::string where = "slot " + std::to_string(i) + ": ";
     if (!std::isfinite(fs.unix_s) || !std::isfinite(fs.sun[0]) || !std::isfinite(fs.sun[1]) ||
         !std::isfinite(fs.sun[2])) {
-      m.fail(where + "non-finite time or sun vector");
+      fail(where + "non-finite time or sun vector");
     }
-    if (i > 0 && !(fs.unix_s > m.slots.back().time.unix_s)) m.fail(where + "times not increasing");
+    if (i > 0 && !(fs.unix_s > slots.back().time.unix_s)) fail(where + "times not increasing");
     if (fs.range_base != next_base || fs.range_count > h.range_count - fs.range_base) {
-      m.fail(where + "range base/count outside the range array");
+      fail(where + "range base/count outside the range array");
     }
     next_base += fs.range_count;
     const std::uint32_t* off = offsets + std::uint64_t{i} * (cols + 1);
     const CellRange* rng = ranges + fs.range_base;
-    if (off[0] != 0 || off[cols] != fs.range_count) m.fail(where + "column offsets do not span");
-    for (std::uint64_t c = 0; c < cols; ++c) {
-      if (off[c + 1] < off[c] || off[c + 1] > fs.range_count) {
-        m.fail(where + "column offset " + std::to_string(c) + " out of order or range");
-      }
-      std::uint32_t prev_end = 0;
-      for (std::uint32_t r = off[c]; r < off[c + 1]; ++r) {
-        const CellRange cr = rng[r];
-        if (!(cr.k0 < cr.k1) || cr.k1 > h.nz || (r > off[c] && cr.k0 <= prev_end)) {
-          m.fail(where + "column " + std::to_string(c) + " has an invalid cell range");
-        }
-        prev_end = cr.k1;
-      }
-    }
-    m.slots.push_back({UtcTime{fs.unix_s}, Eigen::Vector3d(fs.sun[0], fs.sun[1], fs.sun[2])});
-    m.slot_offsets.push_back(off);
-    m.slot_ranges.push_back(rng);
+    check_columns(where, off, rng, cols, h.nz, fs.range_count);
+    slots.push_back({UtcTime{fs.unix_s}, Eigen::Vector3d(fs.sun[0], fs.sun[1], fs.sun[2])});
+    slot_offsets.push_back(off);
+    slot_ranges.push_back(rng);
   }
-  if (next_base != h.range_count) m.fail("range array longer than the slots use");
+  if (next_base != h.range_count) fail("range array longer than the slots use");
+}
+
+Atlas::Atlas() : impl_(std::make_unique<Impl>()) {}
+Atlas::~Atlas() = default;
+Atlas::Atlas(Atlas&&) noexcept = default;
+Atlas& Atlas::operator=(Atlas&&) noexcept = default;
+
+Atlas Atlas::open(const std::filesystem::path& file, const std::string& expected_bundle_id) {
+  Atlas atlas;
+  Impl& m = *atlas.impl_;
+  m.map_file(file);
+  const FileHeader h = m.read_header();
+  m.read_identity(h, expected_bundle_id);
+  m.check_grid(h);
+  m.inv_res = 1.0 / h.resolution_m;
+  m.mesh_top = h.mesh_top_z_m;
+  m.step_s = h.step_s;
+  m.top_covers_mesh = m.grid.z_top_m() >= m.mesh_top;
+  m.read_slots(h);
   return atlas;
 }
 

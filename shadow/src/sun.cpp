@@ -55,8 +55,15 @@ struct Observed {
   double azimuth, zenith, apparent_zenith;
 };
 
-Observed observe(double lat_deg, double lon_deg, double height_m, UtcTime t,
-                 const Atmosphere& atm) {
+/// One instant on the two time scales the chain needs, as ERFA's two-part Julian dates.
+struct ErfaTimes {
+  double tt1, tt2;    // Terrestrial Time
+  double ut11, ut12;  // UT1
+};
+
+/// TT and UT1 of a UTC instant (years 0001 to 9999). UT1 = UTC + dut1 with dut1 = 0 (UT1 taken
+/// as UTC: the error, |UT1-UTC| < 0.9 s, moves the sun by < 0.004 deg in hour angle).
+ErfaTimes erfa_times(UtcTime t) {
   if (!std::isfinite(t.unix_s)) throw RangeError("sun_position: time is not finite");
   // Years 0001 to 9999 (also keeps the day count below inside a long; found by the fuzzer).
   if (t.unix_s < -62135596800.0 || t.unix_s > 253402300799.0)
@@ -73,41 +80,43 @@ Observed observe(double lat_deg, double lon_deg, double height_m, UtcTime t,
   const int mm = static_cast<int>((sec_of_day - hh * 3600.0) / 60.0);
   const double ss = sec_of_day - hh * 3600.0 - mm * 60.0;
 
-  double utc1 = 0, utc2 = 0, tai1 = 0, tai2 = 0, tt1 = 0, tt2 = 0;
+  double utc1 = 0, utc2 = 0, tai1 = 0, tai2 = 0;
+  ErfaTimes out{};
   if (eraDtf2d("UTC", int(ymd.year()), int(unsigned(ymd.month())), int(unsigned(ymd.day())), hh, mm,
                ss, &utc1, &utc2) < 0 ||
-      eraUtctai(utc1, utc2, &tai1, &tai2) < 0 || eraTaitt(tai1, tai2, &tt1, &tt2) != 0) {
+      eraUtctai(utc1, utc2, &tai1, &tai2) < 0 || eraTaitt(tai1, tai2, &out.tt1, &out.tt2) != 0) {
     throw RangeError("sun_position: ERFA cannot convert the time " + format_iso8601(t) +
                      " to TT (year outside the leap-second table)");
   }
-
-  // UT1 = UTC + dut1 with dut1 = 0 (UT1 taken as UTC: the error, |UT1-UTC| < 0.9 s, moves the
-  // sun by < 0.004 deg in hour angle).
-  double ut11 = 0, ut12 = 0;
-  if (eraUtcut1(utc1, utc2, 0.0, &ut11, &ut12) < 0) {
+  if (eraUtcut1(utc1, utc2, 0.0, &out.ut11, &out.ut12) < 0) {
     throw RangeError("sun_position: ERFA rejects the date " + format_iso8601(t));
   }
+  return out;
+}
 
-  // Earth heliocentric (pvh) and barycentric (pvb) state, au and au/day, BCRS.
-  double pvh[2][3], pvb[2][3];
-  eraEpv00(tt1, tt2, pvh, pvb);
-
-  // Star-independent astrometry for this observer: the steps of eraApco13, done here so that
-  // the ephemeris above (a third of the cost) is evaluated once and its velocities are at
-  // hand for the light time. IAU 2006/2000A precession-nutation, polar motion 0.
+/// Star-independent astrometry for this observer: the steps of eraApco13, done here so that
+/// the ephemeris (pvh, pvb: a third of the cost) is evaluated once and its velocities are at
+/// hand for the light time. IAU 2006/2000A precession-nutation, polar motion 0.
+eraASTROM observer_astrometry(const ErfaTimes& t, double pvh[2][3], double pvb[2][3],
+                              double lat_deg, double lon_deg, double height_m,
+                              const Atmosphere& atm) {
   double rnpb[3][3];
-  eraPnm06a(tt1, tt2, rnpb);
+  eraPnm06a(t.tt1, t.tt2, rnpb);
   double x = 0, y = 0;
   eraBpn2xy(rnpb, &x, &y);
-  const double s_cio = eraS06(tt1, tt2, x, y);
-  const double theta = eraEra00(ut11, ut12);
-  const double sp = eraSp00(tt1, tt2);
+  const double s_cio = eraS06(t.tt1, t.tt2, x, y);
+  const double theta = eraEra00(t.ut11, t.ut12);
+  const double sp = eraSp00(t.tt1, t.tt2);
   double refa = 0, refb = 0;
   eraRefco(atm.pressure_hpa, atm.temperature_c, atm.relative_humidity, kWavelengthUm, &refa, &refb);
   eraASTROM astrom;
-  eraApco(tt1, tt2, pvb, pvh[0], x, y, s_cio, theta, deg_to_rad(lon_deg), deg_to_rad(lat_deg),
+  eraApco(t.tt1, t.tt2, pvb, pvh[0], x, y, s_cio, theta, deg_to_rad(lon_deg), deg_to_rad(lat_deg),
           height_m, 0.0, 0.0, sp, refa, refb, &astrom);
+  return astrom;
+}
 
+/// The Sun's CIRS right ascension and declination (ri, di) as this observer sees it.
+void sun_cirs(eraASTROM& astrom, double pvh[2][3], double pvb[2][3], double& ri, double& di) {
   // Observer -> Sun (au, BCRS axes): the Sun at the emission time t - tau seen from the
   // observer at t. astrom.eh is the unit vector Sun -> observer, astrom.em its length.
   double p[3];
@@ -119,12 +128,21 @@ Observed observe(double lat_deg, double lon_deg, double height_m, UtcTime t,
   double ra = 0, dec = 0;
   eraC2s(p, &ra, &dec);
   ra = eraAnp(ra);
-
   // Astrometric place -> CIRS. Parallax and proper motion are zero: the place is already
   // topocentric. eraAtciq then applies light deflection (negligible for the Sun itself),
   // aberration with the observer's barycentric velocity and bias-precession-nutation.
-  double ri = 0, di = 0;
   eraAtciq(ra, dec, 0.0, 0.0, 0.0, 0.0, &astrom, &ri, &di);
+}
+
+Observed observe(double lat_deg, double lon_deg, double height_m, UtcTime t,
+                 const Atmosphere& atm) {
+  const ErfaTimes times = erfa_times(t);
+  // Earth heliocentric (pvh) and barycentric (pvb) state, au and au/day, BCRS.
+  double pvh[2][3], pvb[2][3];
+  eraEpv00(times.tt1, times.tt2, pvh, pvb);
+  eraASTROM astrom = observer_astrometry(times, pvh, pvb, lat_deg, lon_deg, height_m, atm);
+  double ri = 0, di = 0;
+  sun_cirs(astrom, pvh, pvb, ri, di);
 
   double aob = 0, zob = 0, hob = 0, dob = 0, rob = 0;
   eraAtioq(ri, di, &astrom, &aob, &zob, &hob, &dob, &rob);

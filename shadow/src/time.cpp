@@ -41,15 +41,39 @@ void expect_char(const std::string& text, std::size_t& pos, char c, const char* 
   ++pos;
 }
 
-}  // namespace
+/// Date and time of day as written (range checks come after the whole text is read).
+struct CivilFields {
+  int year = 0, month = 0, day = 0, hour = 0, minute = 0;
+  double second = 0;
+};
 
-UtcTime parse_iso8601(const std::string& text) {
-  std::size_t pos = 0;
-  const int year = read_digits(text, pos, 4, "year");
+/// The optional ":ss[.fff]" (or ",fff") at pos; 0 when absent.
+double read_seconds(const std::string& text, std::size_t& pos) {
+  if (pos >= text.size() || text[pos] != ':') return 0;
+  ++pos;
+  double second = read_digits(text, pos, 2, "second");
+  if (pos < text.size() && (text[pos] == '.' || text[pos] == ',')) {
+    ++pos;
+    double scale = 0.1;
+    const std::size_t start = pos;
+    while (pos < text.size() && is_digit(text[pos])) {
+      second += (text[pos] - '0') * scale;
+      scale *= 0.1;
+      ++pos;
+    }
+    if (pos == start) fail_time(text, "expected digits after the decimal point of the seconds");
+  }
+  return second;
+}
+
+/// "YYYY-MM-DDThh:mm[:ss[.fff]]" from the start of the text (a space may replace the T).
+CivilFields read_civil(const std::string& text, std::size_t& pos) {
+  CivilFields f;
+  f.year = read_digits(text, pos, 4, "year");
   expect_char(text, pos, '-', "year");
-  const int month = read_digits(text, pos, 2, "month");
+  f.month = read_digits(text, pos, 2, "month");
   expect_char(text, pos, '-', "month");
-  const int day = read_digits(text, pos, 2, "day");
+  f.day = read_digits(text, pos, 2, "day");
   if (pos >= text.size()) {
     fail_time(text, "a date alone is not a time; give hh:mm[:ss] and an offset (Z or +hh:mm)");
   }
@@ -57,38 +81,25 @@ UtcTime parse_iso8601(const std::string& text) {
     fail_time(text, "expected 'T' or a space between the date and the time");
   }
   ++pos;
-  const int hour = read_digits(text, pos, 2, "hour");
+  f.hour = read_digits(text, pos, 2, "hour");
   expect_char(text, pos, ':', "hour");
-  const int minute = read_digits(text, pos, 2, "minute");
-  double second = 0;
-  if (pos < text.size() && text[pos] == ':') {
-    ++pos;
-    second = read_digits(text, pos, 2, "second");
-    if (pos < text.size() && (text[pos] == '.' || text[pos] == ',')) {
-      ++pos;
-      double scale = 0.1;
-      const std::size_t start = pos;
-      while (pos < text.size() && is_digit(text[pos])) {
-        second += (text[pos] - '0') * scale;
-        scale *= 0.1;
-        ++pos;
-      }
-      if (pos == start) fail_time(text, "expected digits after the decimal point of the seconds");
-    }
-  }
+  f.minute = read_digits(text, pos, 2, "minute");
+  f.second = read_seconds(text, pos);
+  return f;
+}
 
-  // The offset. Local times without one are ambiguous (which zone? which DST rule?), so
-  // they are refused rather than guessed.
+/// The UTC offset at pos, which must end the text: Z or +-hh[[:]mm], in seconds. Local times
+/// without one are ambiguous (which zone? which DST rule?), so they are refused rather than
+/// guessed, and so are zone names.
+int read_utc_offset(const std::string& text, std::size_t pos) {
   std::size_t zone_start = pos;
   while (zone_start < text.size() && text[zone_start] == ' ') ++zone_start;
-  int offset_s = 0;
   if (zone_start >= text.size()) {
     fail_time(text, "no UTC offset; an offset is required (append Z or +hh:mm, e.g. -07:00)");
   }
   const char c = text[zone_start];
-  if ((c == 'Z' || c == 'z') && zone_start == pos && zone_start + 1 == text.size()) {
-    offset_s = 0;
-  } else if ((c == '+' || c == '-') && zone_start == pos) {
+  if ((c == 'Z' || c == 'z') && zone_start == pos && zone_start + 1 == text.size()) return 0;
+  if ((c == '+' || c == '-') && zone_start == pos) {
     pos = zone_start + 1;
     const int oh = read_digits(text, pos, 2, "offset hours");
     int om = 0;
@@ -98,32 +109,46 @@ UtcTime parse_iso8601(const std::string& text) {
     }
     if (pos != text.size()) fail_time(text, "unexpected text after the offset");
     if (oh > 23 || om > 59) fail_time(text, "offset out of range (at most +-23:59)");
-    offset_s = (c == '-' ? -1 : 1) * (oh * 3600 + om * 60);
-  } else if (is_alpha(c)) {
+    return (c == '-' ? -1 : 1) * (oh * 3600 + om * 60);
+  }
+  if (is_alpha(c)) {
     fail_time(text, "unknown time zone '" + text.substr(zone_start) +
                         "'; zone names are not accepted, give Z or a numeric offset (+hh:mm)");
-  } else {
-    fail_time(text, "unexpected text '" + text.substr(zone_start) +
-                        "' where the UTC offset (Z or +hh:mm) belongs");
   }
+  fail_time(text, "unexpected text '" + text.substr(zone_start) +
+                      "' where the UTC offset (Z or +hh:mm) belongs");
+}
 
+/// Seconds since 1970 of the fields read as UTC, once each is checked to exist.
+double posix_seconds(const std::string& text, const CivilFields& f) {
   using namespace std::chrono;
-  if (month < 1 || month > 12) fail_time(text, "month " + std::to_string(month) + " out of 1..12");
-  const year_month_day ymd{std::chrono::year{year}, std::chrono::month{unsigned(month)},
-                           std::chrono::day{unsigned(day)}};
-  if (!ymd.ok()) {
-    fail_time(text, "day " + std::to_string(day) + " does not exist in " + std::to_string(year) +
-                        "-" + (month < 10 ? "0" : "") + std::to_string(month));
+  if (f.month < 1 || f.month > 12) {
+    fail_time(text, "month " + std::to_string(f.month) + " out of 1..12");
   }
-  if (hour > 23) fail_time(text, "hour " + std::to_string(hour) + " out of 0..23");
-  if (minute > 59) fail_time(text, "minute " + std::to_string(minute) + " out of 0..59");
-  if (second >= 60) {
+  const year_month_day ymd{std::chrono::year{f.year}, std::chrono::month{unsigned(f.month)},
+                           std::chrono::day{unsigned(f.day)}};
+  if (!ymd.ok()) {
+    fail_time(text, "day " + std::to_string(f.day) + " does not exist in " +
+                        std::to_string(f.year) + "-" + (f.month < 10 ? "0" : "") +
+                        std::to_string(f.month));
+  }
+  if (f.hour > 23) fail_time(text, "hour " + std::to_string(f.hour) + " out of 0..23");
+  if (f.minute > 59) fail_time(text, "minute " + std::to_string(f.minute) + " out of 0..59");
+  if (f.second >= 60) {
     // POSIX time has no leap seconds: 23:59:60 cannot be represented.
     fail_time(text, "second out of 0..59 (leap seconds cannot be represented in POSIX time)");
   }
   const auto days = sys_days{ymd}.time_since_epoch().count();
-  const double unix_s = double(days) * 86400.0 + hour * 3600.0 + minute * 60.0 + second - offset_s;
-  return UtcTime{unix_s};
+  return double(days) * 86400.0 + f.hour * 3600.0 + f.minute * 60.0 + f.second;
+}
+
+}  // namespace
+
+UtcTime parse_iso8601(const std::string& text) {
+  std::size_t pos = 0;
+  const CivilFields fields = read_civil(text, pos);
+  const int offset_s = read_utc_offset(text, pos);
+  return UtcTime{posix_seconds(text, fields) - offset_s};
 }
 
 std::string format_iso8601(UtcTime t) {
