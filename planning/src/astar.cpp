@@ -40,7 +40,10 @@ struct MoveTable {
   std::array<std::int64_t, 9> row_offsets{};
 };
 
-MoveTable make_move_table(const Lattice& lat) {
+// Always inlined (like the two helpers below): the table then lives in the search's own frame,
+// and the hot loop measured as fast as with the tables written inline (bench_planning BM_AStar);
+// out of line it was 3 % slower.
+[[gnu::always_inline]] inline MoveTable make_move_table(const Lattice& lat) {
   MoveTable t;
   for (int m = 0; m < 26; ++m) {
     t.off[m] = lat.offset(m);
@@ -68,7 +71,8 @@ MoveTable make_move_table(const Lattice& lat) {
 /// moves for sorted |d| = a >= b >= c), so for w = 1 f is path_cells() of summed counts and two
 /// nodes with equal f as real numbers get equal doubles: ties are exact, and the queue's
 /// deeper-first rule among them is well defined.
-inline double octile_f(const MoveCounts& n, int dx, int dy, int dz, double w) {
+[[gnu::always_inline]] inline double octile_f(const MoveCounts& n, int dx, int dy, int dz,
+                                              double w) {
   int a = dx < 0 ? -dx : dx, b = dy < 0 ? -dy : dy, c = dz < 0 ? -dz : dz;
   if (a < b) std::swap(a, b);
   if (b < c) std::swap(b, c);
@@ -80,7 +84,8 @@ inline double octile_f(const MoveCounts& n, int dx, int dy, int dz, double w) {
 
 /// For a node whose 26 neighbours are all free (so the whole 3x3x3 cube is), the canonical
 /// successors of its optimal incoming moves `in` (see the header).
-inline std::uint32_t canonical_successors(std::uint32_t in, const MoveTable& t) {
+[[gnu::always_inline]] inline std::uint32_t canonical_successors(std::uint32_t in,
+                                                                 const MoveTable& t) {
   std::uint32_t out = 0;
   for (; in; in &= in - 1) out |= t.within[std::countr_zero(in)];
   return out;
