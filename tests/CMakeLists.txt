@@ -1,6 +1,13 @@
 # One GoogleTest executable per layer; test data reach the tests by compile definitions.
 include(GoogleTest)
 
+# What the suites share (tests/support): running the `helio` program, temporary folders, the box
+# city. Only the C++ standard library and POSIX, so every layer's suite may link it.
+add_library(helio_test_support STATIC support/cli.cpp support/files.cpp)
+helio_set_defaults(helio_test_support)
+target_include_directories(helio_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(helio_test_support PRIVATE HELIO_CLI_PATH="$<TARGET_FILE:helio>")
+
 function(helio_add_test_suite layer)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
   if(NOT sources)
@@ -9,7 +16,7 @@ function(helio_add_test_suite layer)
   add_executable(helio_${layer}_tests ${sources})
   helio_set_defaults(helio_${layer}_tests)
   target_link_libraries(helio_${layer}_tests PRIVATE helio::${layer} GTest::gtest GTest::gtest_main
-                                                     ${ARGN})
+                                                     helio_test_support ${ARGN})
   target_include_directories(helio_${layer}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(helio_${layer}_tests PRIVATE
     HELIO_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"

@@ -7,11 +7,10 @@
 
 #include "helio/mapping/errors.hpp"
 #include "helio/shadow/atlas.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -38,13 +37,8 @@ const shadow::LocalEnvironment& local(const planning::ScenarioWorld& w) {
 class World : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("helio_test_world_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-    std::ofstream obj(dir_ / "box.obj");
-    obj << "v 0 0 0\nv 20 0 0\nv 20 10 0\nv 0 10 0\n"
-           "v 0 0 15\nv 20 0 15\nv 20 10 15\nv 0 10 15\n"
-           "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
-    obj.close();
+    dir_ = helio::test::make_temp_dir("helio_test_world_");
+    helio::test::write_box_obj(dir_ / "box.obj");
     mapping::ImportRequest ir;
     ir.sources.push_back(dir_ / "box.obj");
     ir.options.crs_override = "LOCAL";

@@ -3,14 +3,11 @@
 #include "helio/avoidance/simulator.hpp"
 
 #include "helio/mapping/errors.hpp"
+#include "support/cli.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-#include <array>
-#include <cstdio>
-#include <memory>
 #include <numbers>
 #include <string>
 
@@ -199,13 +196,8 @@ TEST(Simulation, LongWayAndGuardParametersAreReadAndValidated) {
 
 /// Runs the helio binary; returns its exit code and its stderr.
 std::pair<int, std::string> run_cli(const std::string& args) {
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1 >/dev/null";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  std::array<char, 256> buf{};
-  while (pipe && fgets(buf.data(), int(buf.size()), pipe.get())) out += buf.data();
-  const int status = pclose(pipe.release());
-  return {WEXITSTATUS(status), out};
+  const auto r = helio::test::run_cli(args);
+  return {r.exit_code, r.err};
 }
 
 TEST(Simulation, CliReportsBadScenariosWithExitCode2) {

@@ -1,11 +1,11 @@
 // `helio import` / `info` / `export` as a user runs them: exit codes, messages that name the
 // file and the problem, and no bundle left behind after a failure.
+#include "support/cli.hpp"
+#include "support/files.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -14,22 +14,8 @@ namespace {
 namespace fs = std::filesystem;
 const fs::path kCities = fs::path(HELIO_ASSETS_DIR) / "cities";
 
-struct CliRun {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
-
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1";
-  CliRun r{-1, ""};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
+using helio::test::CliRun;
+using helio::test::run_cli;
 
 class ImportCli : public ::testing::Test {
  protected:
@@ -49,8 +35,7 @@ class ImportCli : public ::testing::Test {
   }
   /// First half of a real file: truncated mid-structure.
   fs::path truncated(const fs::path& source, const std::string& name) {
-    std::ifstream in(source, std::ios::binary);
-    std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string all = helio::test::read_file(source);
     return write(name, all.substr(0, all.size() / 2));
   }
   /// Asserts a failed import: non-zero exit, message names the file and `problem`, no bundle
@@ -58,7 +43,7 @@ class ImportCli : public ::testing::Test {
   void expect_rejected(const fs::path& input, const std::string& problem,
                        const std::string& extra = "") {
     const auto out = dir_ / "bundle";
-    const CliRun r = run("import " + input.string() + " --out " + out.string() + " " + extra);
+    const CliRun r = run_cli("import " + input.string() + " --out " + out.string() + " " + extra);
     EXPECT_NE(r.exit_code, 0) << r.output;
     EXPECT_LT(r.exit_code, 128) << "crashed: " << r.output;
     EXPECT_NE(r.output.find(input.filename().string()), std::string::npos) << r.output;
@@ -76,21 +61,21 @@ class ImportCli : public ::testing::Test {
 
 TEST_F(ImportCli, ImportsBerlinAndInfoReportsIt) {
   const auto out = dir_ / "berlin";
-  const CliRun r = run("import " + (kCities / "berlin/kreuzberg_3910_5817.gml").string() +
-                       " --resolution 2 --out " + out.string());
+  const CliRun r = run_cli("import " + (kCities / "berlin/kreuzberg_3910_5817.gml").string() +
+                           " --resolution 2 --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* f : {"metadata.json", "buildings.json", "mesh.ply", "occupancy.bt"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
-  const CliRun info = run("info --json " + out.string());
+  const CliRun info = run_cli("info --json " + out.string());
   ASSERT_EQ(info.exit_code, 0) << info.output;
-  const auto j = nlohmann::json::parse(info.output);
+  const auto j = nlohmann::json::parse(info.out);
   EXPECT_EQ(j.at("buildings"), 166);
   EXPECT_EQ(j.at("crs"), "EPSG:25833");
   EXPECT_GT(j.at("triangles").get<int>(), 10000);
   EXPECT_EQ(j.at("resolution"), 2.0);
   for (const char* k : {"lat", "lon", "h"}) EXPECT_TRUE(j.at("origin").contains(k));
-  const CliRun exp = run("export " + out.string() + " --out " + (dir_ / "berlin.glb").string());
+  const CliRun exp = run_cli("export " + out.string() + " --out " + (dir_ / "berlin.glb").string());
   EXPECT_EQ(exp.exit_code, 0) << exp.output;
   EXPECT_GT(fs::file_size(dir_ / "berlin.glb"), 100000u);
 }
@@ -143,23 +128,23 @@ TEST_F(ImportCli, MeshWithoutGeoreferenceNeedsCrsOrOrigin) {
 TEST_F(ImportCli, FailedImportKeepsAnExistingBundle) {
   // A good bundle, then a failed re-import onto the same path: the old bundle survives.
   const auto out = dir_ / "keep";
-  ASSERT_EQ(
-      run("import " + (kCities / "small/delft-citygml2.xml").string() + " --out " + out.string())
-          .exit_code,
-      0);
+  ASSERT_EQ(run_cli("import " + (kCities / "small/delft-citygml2.xml").string() + " --out " +
+                    out.string())
+                .exit_code,
+            0);
   const auto before = fs::last_write_time(out / "metadata.json");
   const CliRun r =
-      run("import " + write("bad.gml", "<CityModel>").string() + " --out " + out.string());
+      run_cli("import " + write("bad.gml", "<CityModel>").string() + " --out " + out.string());
   EXPECT_NE(r.exit_code, 0);
   ASSERT_TRUE(fs::exists(out / "metadata.json"));
   EXPECT_EQ(fs::last_write_time(out / "metadata.json"), before);
 }
 
 TEST_F(ImportCli, InfoOnSomethingElseFails) {
-  const CliRun r = run("info " + dir_.string());
+  const CliRun r = run_cli("info " + dir_.string());
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("not a city bundle"), std::string::npos) << r.output;
-  const CliRun r2 = run("info " + write("garbage.atlas", "HELIOATL garbage").string());
+  const CliRun r2 = run_cli("info " + write("garbage.atlas", "HELIOATL garbage").string());
   EXPECT_NE(r2.exit_code, 0);
   EXPECT_LT(r2.exit_code, 128) << r2.output;
 }
@@ -167,7 +152,7 @@ TEST_F(ImportCli, InfoOnSomethingElseFails) {
 TEST_F(ImportCli, EveryCommandHasHelp) {
   for (const char* cmd :
        {"import", "info", "export", "sun", "atlas", "sunhours", "shadow-volumes"}) {
-    const CliRun r = run(std::string(cmd) + " --help");
+    const CliRun r = run_cli(std::string(cmd) + " --help");
     EXPECT_EQ(r.exit_code, 0) << cmd;
     EXPECT_NE(r.output.find("--"), std::string::npos) << cmd;
   }

@@ -3,16 +3,14 @@
 // Also the scenario parser's compatibility with the report scenes.
 #include "helio/mapping/errors.hpp"
 #include "helio/planning/scenario.hpp"
+#include "support/cli.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -25,30 +23,8 @@ using namespace helio::planning;
 
 namespace {
 
-struct Run {
-  int code = -1;
-  std::string output;  ///< stdout and stderr
-};
-
-Run run(const std::string& args) {
-  Run r;
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using helio::test::read_file;
+using helio::test::run_cli;
 
 fs::path temp_dir(const std::string& name) {
   const auto d = fs::temp_directory_path() /
@@ -63,7 +39,7 @@ const std::string kReport = std::string(HELIO_ASSETS_DIR) + "/scenarios/report_e
 /// The report scene's JSON with `edit` applied, written to dir/name.
 std::string edited_report(const fs::path& dir, const std::string& name,
                           const std::function<void(json&)>& edit) {
-  json j = json::parse(slurp(kReport));
+  json j = json::parse(read_file(kReport));
   edit(j);
   const auto f = dir / name;
   std::ofstream(f) << j.dump(2);
@@ -114,12 +90,12 @@ TEST(Scenario, IsoDepartureAndPlannerFields) {
 
 TEST(Scenario, CliWritesAllFilesOnTheReportScene) {
   const auto out = temp_dir("report");
-  const auto r = run("plan " + kReport + " --out " + (out / "o").string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  const auto r = run_cli("plan " + kReport + " --out " + (out / "o").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* f : {"path.geojson", "path.csv", "summary.json", "top_view.svg", "side_view.svg",
                         "timeline.svg"})
     EXPECT_TRUE(fs::exists(out / "o" / f)) << f;
-  const json s = json::parse(slurp(out / "o" / "summary.json"));
+  const json s = json::parse(read_file(out / "o" / "summary.json"));
   for (const char* k : {"status", "reason", "planner", "objective", "path", "summary"})
     EXPECT_TRUE(s.contains(k)) << k;
   for (const char* k : {"flight_time_s", "path_length_m", "energy_used_j", "solar_gained_j",
@@ -139,7 +115,7 @@ TEST(Scenario, CliWritesAllFilesOnTheReportScene) {
                 2.5 + 1e-9);
   }
   // CSV: header and one row per vertex.
-  std::istringstream csv(slurp(out / "o" / "path.csv"));
+  std::istringstream csv(read_file(out / "o" / "path.csv"));
   std::string line;
   std::getline(csv, line);
   EXPECT_EQ(line, "t,x,y,z,battery,sunlit,power");
@@ -147,13 +123,13 @@ TEST(Scenario, CliWritesAllFilesOnTheReportScene) {
   while (std::getline(csv, line)) rows += line.empty() ? 0 : 1;
   EXPECT_EQ(rows, path.size());
   // GeoJSON of a synthetic scene: local coordinates, said so.
-  const json g = json::parse(slurp(out / "o" / "path.geojson"));
+  const json g = json::parse(read_file(out / "o" / "path.geojson"));
   EXPECT_EQ(g["type"], "FeatureCollection");
   const auto& f = g["features"][0];
   EXPECT_EQ(f["geometry"]["type"], "LineString");
   EXPECT_NE(f["properties"]["frame"].get<std::string>().find("local"), std::string::npos);
   EXPECT_EQ(f["geometry"]["coordinates"].size(), path.size());
-  EXPECT_NE(slurp(out / "o" / "top_view.svg").find("<svg"), std::string::npos);
+  EXPECT_NE(read_file(out / "o" / "top_view.svg").find("<svg"), std::string::npos);
   // No temporary files left behind.
   for (const auto& e : fs::directory_iterator(out / "o"))
     EXPECT_EQ(e.path().filename().string().find("tmp"), std::string::npos) << e.path();
@@ -181,15 +157,15 @@ TEST(Scenario, CliRejectsBadScenariosNamingTheProblem) {
     cases.push_back({f.string(), "line 3"});
   }
   for (const auto& c : cases) {
-    const auto r = run("plan " + c.file + " --out " + (dir / "o").string());
-    EXPECT_NE(r.code, 0) << c.file;
+    const auto r = run_cli("plan " + c.file + " --out " + (dir / "o").string());
+    EXPECT_NE(r.exit_code, 0) << c.file;
     EXPECT_NE(r.output.find(c.expect), std::string::npos) << c.file << ": " << r.output;
     EXPECT_NE(r.output.find(fs::path(c.file).filename().string()), std::string::npos) << r.output;
   }
   EXPECT_FALSE(fs::exists(dir / "o" / "summary.json"));
   // An unknown planner on the command line too.
-  const auto p = run("plan " + kReport + " --planner warp_drive --out " + (dir / "o").string());
-  EXPECT_NE(p.code, 0);
+  const auto p = run_cli("plan " + kReport + " --planner warp_drive --out " + (dir / "o").string());
+  EXPECT_NE(p.exit_code, 0);
   EXPECT_NE(p.output.find("warp_drive"), std::string::npos);
   fs::remove_all(dir);
 }
@@ -221,11 +197,11 @@ TEST(Scenario, OccupiedEndpointsAreStatusesNotErrors) {
   };
   for (const auto& c : cases) {
     const auto out = dir / ("o_" + fs::path(c.file).stem().string());
-    const auto r = run("plan " + c.file + " --out " + out.string());
-    EXPECT_EQ(r.code, 1) << c.file << ": " << r.output;
+    const auto r = run_cli("plan " + c.file + " --out " + out.string());
+    EXPECT_EQ(r.exit_code, 1) << c.file << ": " << r.output;
     EXPECT_NE(r.output.find(c.status), std::string::npos) << r.output;
     EXPECT_NE(r.output.find(c.reason), std::string::npos) << r.output;
-    const json summary = json::parse(slurp(out / "summary.json"));
+    const json summary = json::parse(read_file(out / "summary.json"));
     EXPECT_EQ(summary.at("status"), c.status);
     EXPECT_TRUE(summary.at("path").empty());
   }
@@ -239,8 +215,8 @@ TEST(Scenario, NoPathIsStatusAndExitCodeOne) {
     j["prisms"].push_back({{"min", {300, 0, 0}}, {"max", {320, 320, 220}}});
     j["planning"]["planner"] = "astar";
   });
-  const auto r = run("plan " + f + " --out " + (dir / "o").string());
-  EXPECT_EQ(r.code, 1) << r.output;
+  const auto r = run_cli("plan " + f + " --out " + (dir / "o").string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("no_path"), std::string::npos) << r.output;
   fs::remove_all(dir);
 }
@@ -254,16 +230,16 @@ TEST(Scenario, MovingAiQuickFormShortestPath) {
   // straight = sqrt(2) + 2, free of obstacles; likewise (3,3) -> (4,0). Moving up a layer only
   // adds length. Total = 2 (sqrt(2) + 2) + 2 = 6 + 2 sqrt(2) = 8.828427 cells (1 m cells).
   const double want = 6 + 2 * std::sqrt(2.0);
-  const auto r = run("plan --map " + map + " --start 0,0,0 --goal 4,0,0 --json");
-  ASSERT_EQ(r.code, 0) << r.output;
-  const json j = json::parse(r.output);
+  const auto r = run_cli("plan --map " + map + " --start 0,0,0 --goal 4,0,0 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json j = json::parse(r.out);
   EXPECT_EQ(j["status"], "found");
   EXPECT_EQ(j["planner"], "astar");
   EXPECT_NEAR(j["summary"]["path_length_m"].get<double>(), want, 1e-9);
   // Queries file: the same query, then a goal inside the wall (a status, not an error).
-  const auto q = run("plan --map " + map + " --queries " + std::string(HELIO_TEST_DATA_DIR) +
-                     "/movingai/queries.txt --planner dijkstra");
-  EXPECT_EQ(q.code, 1) << q.output;  // not every query found a path
+  const auto q = run_cli("plan --map " + map + " --queries " + std::string(HELIO_TEST_DATA_DIR) +
+                         "/movingai/queries.txt --planner dijkstra");
+  EXPECT_EQ(q.exit_code, 1) << q.output;  // not every query found a path
   std::istringstream lines(q.output);
   std::string l1, l2;
   std::getline(lines, l1);
@@ -276,19 +252,19 @@ TEST(Scenario, MovingAiQuickFormShortestPath) {
   const auto dir = temp_dir("movingai");
   std::ofstream(dir / "bad.3dmap") << "voxel 3 3 3\n0 0 0\n1 x 2\n";
   const auto bad =
-      run("plan --map " + (dir / "bad.3dmap").string() + " --start 0,0,0 --goal 2,2,2");
-  EXPECT_NE(bad.code, 0);
+      run_cli("plan --map " + (dir / "bad.3dmap").string() + " --start 0,0,0 --goal 2,2,2");
+  EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.output.find("bad.3dmap:3"), std::string::npos) << bad.output;
   fs::remove_all(dir);
 }
 
 TEST(Scenario, CompareKeepsTheReportOrdering) {
   const auto out = temp_dir("compare");
-  const auto r = run("plan " + kReport + " --compare --out " + out.string());
-  ASSERT_EQ(r.code, 0) << r.output;
+  const auto r = run_cli("plan " + kReport + " --compare --out " + out.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("energy_optimal"), std::string::npos);
   EXPECT_TRUE(fs::exists(out / "compare.svg"));
-  const json list = json::parse(slurp(out / "compare.json"));
+  const json list = json::parse(read_file(out / "compare.json"));
   ASSERT_TRUE(list.is_array());
   std::map<std::string, json> by;
   for (const auto& s : list) by[s["planner"].get<std::string>()] = s;

@@ -3,11 +3,10 @@
 #pragma once
 
 #include "helio/server/server.hpp"
+#include "support/files.hpp"
 
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
-#include <stdexcept>
 #include <string>
 
 namespace helio::server::test {
@@ -20,9 +19,7 @@ struct RunningServer {
     if (options.threads == 0) options.threads = 2;
     server = std::make_unique<Server>(env, options, std::nullopt, std::move(services));
     port = server->listen_tcp("127.0.0.1", 0);
-    std::string tmpl = (std::filesystem::temp_directory_path() / "helio-test-XXXXXX").string();
-    if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-    dir = tmpl;
+    dir = helio::test::make_temp_dir("helio-test-");
     socket = (dir / "helio.sock").string();
     server->listen_unix(socket);
     server->start();

@@ -2,16 +2,13 @@
 // raycast, occupied and shadow_volume methods from the command line, checked against hand
 // geometry, and bad invocations checked for exit code 2 and a message naming the problem.
 #include "helio/mapping/units.hpp"
+#include "support/cli.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <array>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -21,37 +18,15 @@ namespace {
 namespace fs = std::filesystem;
 using helio::deg_to_rad;
 
-struct CliRun {
-  int exit_code;
-  std::string out;  ///< stdout only
-  std::string err;  ///< stderr
-};
-
-CliRun run_cli(const std::string& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>" + err.string();
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return {-1, "", ""};
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
-  const int status = pclose(pipe);
-  std::ifstream e(err);
-  std::string err_text((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out, err_text};
-}
+using helio::test::CliRun;
+using helio::test::run_cli;
 
 /// A 20 m (x) by 10 m (y) by 15 m box on the ground, imported at 1 m.
 class QueryCli : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("helio_query_cli_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-    std::ofstream obj(dir_ / "box.obj");
-    obj << "v 0 0 0\nv 20 0 0\nv 20 10 0\nv 0 10 0\n"
-           "v 0 0 15\nv 20 0 15\nv 20 10 15\nv 0 10 15\n"
-           "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
-    obj.close();
+    dir_ = helio::test::make_temp_dir("helio_query_cli_");
+    helio::test::write_box_obj(dir_ / "box.obj");
     const CliRun r = run_cli("import " + (dir_ / "box.obj").string() +
                                  " --crs LOCAL --origin 52.5,13.4,30 --resolution 1 --out " +
                                  (dir_ / "bundle").string(),

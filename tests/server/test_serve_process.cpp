@@ -3,6 +3,8 @@
 // accepted), the default listen address (127.0.0.1:7531, loopback only), a non-loopback
 // address refused without a token, and SIGTERM (exit status 0, socket file removed).
 #include "line_client.hpp"
+#include "support/cli.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -30,6 +32,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using helio::server::test::LineClient;
+using helio::test::read_file;
 using nlohmann::json;
 
 constexpr int kDefaultPort = 7531;  // docs/protocol.md, "Security and limits"
@@ -106,11 +109,6 @@ class Child {
   bool exited_ = false;
 };
 
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 /// The port of a "listening tcp HOST:PORT" line, or -1.
 int port_of(const std::optional<std::string>& l, const std::string& host) {
   const std::string prefix = "listening tcp " + host + ":";
@@ -122,17 +120,13 @@ int port_of(const std::optional<std::string>& l, const std::string& host) {
 class ServeProcess : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("helio_serve_process_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-    std::ofstream obj(dir_ / "box.obj");
-    obj << "v 0 0 0\nv 20 0 0\nv 20 10 0\nv 0 10 0\n"
-           "v 0 0 15\nv 20 0 15\nv 20 10 15\nv 0 10 15\n"
-           "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
-    obj.close();
-    Child import({"import", (dir_ / "box.obj").string(), "--crs", "LOCAL", "--origin",
-                  "52.5,13.4,30", "--resolution", "1", "--out", (dir_ / "bundle").string()},
-                 dir_ / "import.err");
-    ASSERT_EQ(import.wait(120), 0) << slurp(dir_ / "import.err");
+    dir_ = helio::test::make_temp_dir("helio_serve_process_");
+    helio::test::write_box_obj(dir_ / "box.obj");
+    const auto import = helio::test::run_cli("import " + (dir_ / "box.obj").string() +
+                                             " --crs LOCAL --origin 52.5,13.4,30 --resolution 1 "
+                                             "--out " +
+                                             (dir_ / "bundle").string());
+    ASSERT_EQ(import.exit_code, 0) << import.output;
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   static std::string bundle() { return (dir_ / "bundle").string(); }
@@ -147,7 +141,7 @@ TEST_F(ServeProcess, TokenFileRefusesAWrongTokenAndAcceptsTheRightOne) {
                (dir_ / "token").string(), "--no-warm"},
               dir_ / "serve.err");
   const int port = port_of(serve.line(), "127.0.0.1");
-  ASSERT_GT(port, 0) << slurp(dir_ / "serve.err");
+  ASSERT_GT(port, 0) << read_file(dir_ / "serve.err");
   {
     LineClient c(static_cast<unsigned short>(port));
     const json r = c.call({{"id", 1}, {"method", "hello"}, {"params", {{"token", token + "x"}}}});
@@ -177,15 +171,15 @@ TEST_F(ServeProcess, ATokenFileWithAShortTokenIsRefused) {
                (dir_ / "short").string(), "--no-warm"},
               dir_ / "short.err");
   EXPECT_EQ(serve.wait(), 2);
-  EXPECT_NE(slurp(dir_ / "short.err").find("at least 16 characters"), std::string::npos)
-      << slurp(dir_ / "short.err");
+  EXPECT_NE(read_file(dir_ / "short.err").find("at least 16 characters"), std::string::npos)
+      << read_file(dir_ / "short.err");
 }
 
 TEST_F(ServeProcess, ANonLoopbackAddressWithoutATokenIsRefused) {
   Child serve({"serve", bundle(), "--listen", "0.0.0.0:0", "--no-warm"}, dir_ / "any.err");
   EXPECT_EQ(serve.wait(), 2);
-  EXPECT_NE(slurp(dir_ / "any.err").find("not a loopback address"), std::string::npos)
-      << slurp(dir_ / "any.err");
+  EXPECT_NE(read_file(dir_ / "any.err").find("not a loopback address"), std::string::npos)
+      << read_file(dir_ / "any.err");
 }
 
 /// An IPv4 address of this machine that is not loopback, if it has one.
@@ -220,7 +214,7 @@ TEST_F(ServeProcess, DefaultListenAddressIsLoopbackPort7531Only) {
   if (connects("127.0.0.1", kDefaultPort))
     GTEST_SKIP() << "port " << kDefaultPort << " is taken by another process on this machine";
   Child serve({"serve", bundle(), "--no-warm"}, dir_ / "default.err");
-  EXPECT_EQ(port_of(serve.line(), "127.0.0.1"), kDefaultPort) << slurp(dir_ / "default.err");
+  EXPECT_EQ(port_of(serve.line(), "127.0.0.1"), kDefaultPort) << read_file(dir_ / "default.err");
   LineClient c(static_cast<unsigned short>(kDefaultPort));
   EXPECT_TRUE(c.call({{"id", 1}, {"method", "hello"}}).contains("result"));
   // Another address of this machine reaches no listener on that port.
@@ -235,14 +229,14 @@ TEST_F(ServeProcess, DefaultListenAddressIsLoopbackPort7531Only) {
 TEST_F(ServeProcess, SigtermExitsZeroAndRemovesTheSocketFile) {
   const fs::path sock = dir_ / "serve.sock";
   Child serve({"serve", bundle(), "--socket", sock.string(), "--no-warm"}, dir_ / "sigterm.err");
-  ASSERT_EQ(serve.line(), "listening unix " + sock.string()) << slurp(dir_ / "sigterm.err");
+  ASSERT_EQ(serve.line(), "listening unix " + sock.string()) << read_file(dir_ / "sigterm.err");
   ASSERT_TRUE(fs::is_socket(fs::symlink_status(sock)));
   {
     LineClient c(sock.string());
     EXPECT_TRUE(c.call({{"id", 1}, {"method", "info"}}).contains("result"));
   }
   serve.signal(SIGTERM);
-  EXPECT_EQ(serve.wait(), 0) << slurp(dir_ / "sigterm.err");
+  EXPECT_EQ(serve.wait(), 0) << read_file(dir_ / "sigterm.err");
   EXPECT_FALSE(fs::exists(fs::symlink_status(sock))) << "the socket file is left behind";
 }
 

@@ -5,6 +5,7 @@
 #include "box_env.hpp"
 #include "line_client.hpp"
 #include "running_server.hpp"
+#include "support/files.hpp"
 
 #include "helio/mapping/errors.hpp"
 #include "helio/server/protocol.hpp"
@@ -37,11 +38,7 @@ using test::BoxEnv;
 using test::LineClient;
 namespace fs = std::filesystem;
 
-fs::path temp_dir() {
-  std::string tmpl = (fs::temp_directory_path() / "helio-limits-XXXXXX").string();
-  if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
+fs::path temp_dir() { return helio::test::make_temp_dir("helio-limits-"); }
 
 /// A process binds a Unix socket at `path` and exits without removing it.
 void leave_stale_socket(const fs::path& path) {

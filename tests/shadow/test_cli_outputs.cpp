@@ -8,16 +8,14 @@
 #include "helio/shadow/exact_shadow.hpp"
 #include "helio/shadow/sun.hpp"
 #include "helio/shadow/time.hpp"
-
-#include <unistd.h>
+#include "support/cli.hpp"
+#include "support/files.hpp"
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <gtest/gtest.h>
 #include <assimp/Importer.hpp>
 #include <nlohmann/json.hpp>
-
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <array>
@@ -36,22 +34,8 @@ namespace {
 namespace fs = std::filesystem;
 using helio::shadow::Light;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
-}
+using helio::test::CliRun;
+using helio::test::run_cli;
 
 /// A footprint polygon (counter-clockwise, metres from the city's corner) extruded to a height.
 struct Prism {
@@ -111,13 +95,11 @@ std::string city_json() {
 class CliOutputs : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    // One folder per process: ctest -j runs the tests of this suite in parallel processes.
-    dir_ = fs::temp_directory_path() / ("helio_cli_outputs_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    // A fresh folder per process: ctest -j runs the tests of this suite in parallel processes.
+    dir_ = helio::test::make_temp_dir("helio_cli_outputs_");
     std::ofstream(dir_ / "city.city.json") << city_json();
-    const CliRun r = run("import " + (dir_ / "city.city.json").string() + " --resolution 1 --out " +
-                         bundle_dir().string());
+    const CliRun r = run_cli("import " + (dir_ / "city.city.json").string() +
+                             " --resolution 1 --out " + bundle_dir().string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
@@ -194,8 +176,8 @@ double enclosed_volume(const ReadMesh& m) {
 TEST_F(CliOutputs, ShadowVolumesSceneReadBackIsOneClosedVolumePerSunFacingBuilding) {
   const std::string time = "2024-06-21T10:00:00Z";
   const fs::path out = dir_ / "shadows.glb";
-  const CliRun r = run("shadow-volumes " + bundle_dir().string() + " --time " + time +
-                       " --quiet --out " + out.string());
+  const CliRun r = run_cli("shadow-volumes " + bundle_dir().string() + " --time " + time +
+                           " --quiet --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto b = bundle();
   const auto& o = b.metadata.origin;
@@ -254,12 +236,12 @@ TEST_F(CliOutputs, ShadowVolumesSceneReadBackIsOneClosedVolumePerSunFacingBuildi
 TEST_F(CliOutputs, AtlasFileMatchesTheExactPointTestAtItsSlots) {
   const fs::path out = dir_ / "city.atlas";
   const CliRun r =
-      run("atlas " + bundle_dir().string() +
-          " --start 2024-06-21T04:00Z --end 2024-06-21T18:00Z --step 2h --out " + out.string());
+      run_cli("atlas " + bundle_dir().string() +
+              " --start 2024-06-21T04:00Z --end 2024-06-21T18:00Z --step 2h --out " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const CliRun info = run("info " + out.string() + " --json");
+  const CliRun info = run_cli("info " + out.string() + " --json");
   ASSERT_EQ(info.exit_code, 0) << info.output;
-  const nlohmann::json j = nlohmann::json::parse(info.output);
+  const nlohmann::json j = nlohmann::json::parse(info.out);
   const auto atlas = helio::shadow::Atlas::open(out);
   const auto& g = atlas.grid();
   EXPECT_EQ(j.at("nx").get<std::uint32_t>(), g.nx);
@@ -314,9 +296,9 @@ std::array<std::uint32_t, 2> png_size(const fs::path& file) {
 TEST_F(CliOutputs, SunhoursPngAndCsvMatchTheAtlasSlotsSunlitAtEachCell) {
   const fs::path png = dir_ / "sun.png", csv = dir_ / "sun.csv";
   const double height = 1.5, step = 3600;
-  const CliRun r =
-      run("sunhours " + bundle_dir().string() + " --date 2024-06-21 --height 1.5 --step 1h --out " +
-          png.string() + " --csv " + csv.string());
+  const CliRun r = run_cli("sunhours " + bundle_dir().string() +
+                           " --date 2024-06-21 --height 1.5 --step 1h --out " + png.string() +
+                           " --csv " + csv.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
 
   const auto b = bundle();

@@ -22,14 +22,13 @@
 #include "helio/mapping/units.hpp"
 #include "helio/shadow/sun.hpp"
 #include "helio/shadow/time.hpp"
+#include "support/cli.hpp"
 
 #include <erfa.h>
 #include <erfam.h>
 #include <gtest/gtest.h>
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
-
-#include <sys/wait.h>
 
 #include <array>
 #include <cmath>
@@ -454,21 +453,8 @@ TEST(Sun, CacheInterpolatesBetweenSlots) {
 
 namespace {
 
-struct CliRun {
-  int exit_code;
-  std::string output;
-};
-
-CliRun run_cli(const std::string& args) {
-  const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return {-1, ""};
-  std::string out;
-  std::array<char, 512> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using helio::test::CliRun;
+using helio::test::run_cli;
 
 }  // namespace
 
@@ -477,7 +463,7 @@ TEST(SunCli, SpaExampleAsJson) {
       "sun --lat 39.742476 --lon=-105.1786 --time 2003-10-17T12:30:30-07:00 --height 1830.14 "
       "--pressure 820 --temperature 11 --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto j = nlohmann::json::parse(r.output);
+  const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j.at("azimuth_deg").get<double>(), 194.340241, 0.001);
   EXPECT_NEAR(j.at("zenith_deg").get<double>(), 90.0 - 39.872046, 0.001);
   EXPECT_NEAR(j.at("elevation_deg").get<double>(), 39.872046, 0.001);
