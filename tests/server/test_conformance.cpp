@@ -12,6 +12,7 @@
 #include "box_env.hpp"
 #include "city_fixture.hpp"
 #include "line_client.hpp"
+#include "requests.hpp"
 #include "running_server.hpp"
 
 #include "helio/planning/plan.hpp"
@@ -32,13 +33,9 @@ namespace helio::server {
 namespace {
 
 using nlohmann::json;
-using test::BoxEnv;
-using test::LineClient;
+using namespace test;  // BoxEnv, LineClient, RunningServer, kNoon, kNight, req, ...
 namespace ec = error_code;
-
-const char* const kNoon = "2024-06-21T11:00:00Z";   // sun high in the south at 13.4 E
-const char* const kNight = "2024-06-21T23:00:00Z";  // sun below the horizon at 52 N
-constexpr std::size_t kBatchLimit = 4;              // the servers' max_batch_points here
+constexpr std::size_t kBatchLimit = 4;  // the servers' max_batch_points here
 
 /// A malformed value of a kind: its JSON text (raw, so that NaN can be sent) and the code
 /// the protocol documents for it.

@@ -4,6 +4,7 @@
 #include "box_env.hpp"
 #include "city_fixture.hpp"
 #include "line_client.hpp"
+#include "requests.hpp"
 #include "running_server.hpp"
 
 #include "helio/mapping/units.hpp"
@@ -24,23 +25,14 @@ namespace helio::server {
 namespace {
 
 using nlohmann::json;
-using test::BoxEnv;
-using test::LineClient;
+using namespace test;  // BoxEnv, LineClient, RunningServer, kNoon, kNight, req, ...
 namespace ec = error_code;
-
-const char* const kNoon = "2024-06-21T11:00:00Z";   // sun high in the south at 13.4 E
-const char* const kNight = "2024-06-21T23:00:00Z";  // sun below the horizon at 52 N
 
 /// A running server over `env`, with the box city's mesh unless with_city is false.
 struct CityServer : test::RunningServer {
   explicit CityServer(const shadow::Environment& env, bool with_city = true)
       : RunningServer(env, {}, with_city ? CityServices{test::box_city()} : CityServices{}) {}
 };
-
-json req(int id, const std::string& method, json params) {
-  return {{"id", id}, {"method", method}, {"params", std::move(params)}};
-}
-int code_of(const json& r) { return r.at("error").at("code").get<int>(); }
 
 TEST(ServerMethods, RaycastHitsRoofAndWallsAtHandDistances) {
   BoxEnv env;
@@ -74,13 +66,13 @@ TEST(ServerMethods, RaycastHitsRoofAndWallsAtHandDistances) {
     EXPECT_TRUE(r["result"]["hit"].get<bool>()) << r.dump();
     // Broken input: error replies, the connection stays usable.
     r = c->call(req(6, "raycast", {{"origin", {0, 15, 5}}, {"direction", {0, 0, 0}}}));
-    EXPECT_EQ(code_of(r), ec::kInvalidParams);
+    EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
     r = c->call(req(7, "raycast", {{"origin", {0, 15}}, {"direction", {1, 0, 0}}}));
-    EXPECT_EQ(code_of(r), ec::kInvalidParams);
+    EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
     EXPECT_NE(r["error"]["message"].get<std::string>().find("params.origin"), std::string::npos);
     r = c->call(req(8, "raycast",
                     {{"origin", {0, 15, 5}}, {"direction", {1, 0, 0}}, {"max_distance_m", -1}}));
-    EXPECT_EQ(code_of(r), ec::kInvalidParams);
+    EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
     r = c->call(req(9, "raycast", {{"origin", {15, 15, 50}}, {"direction", {0, 0, -1}}}));
     EXPECT_EQ(r["id"], 9);
   }
@@ -91,9 +83,9 @@ TEST(ServerMethods, WithoutACityMeshRaycastAndShadowVolumeAreUnavailable) {
   CityServer s(env, /*with_city=*/false);
   LineClient c(s.port);
   json r = c.call(req(1, "raycast", {{"origin", {0, 0, 5}}, {"direction", {1, 0, 0}}}));
-  EXPECT_EQ(code_of(r), ec::kUnavailable) << r.dump();
+  EXPECT_EQ(error_code_of(r), ec::kUnavailable) << r.dump();
   r = c.call(req(2, "shadow_volume", {{"building", 0}, {"time", kNoon}}));
-  EXPECT_EQ(code_of(r), ec::kUnavailable) << r.dump();
+  EXPECT_EQ(error_code_of(r), ec::kUnavailable) << r.dump();
   r = c.call(req(3, "occupied", {{"point", {15, 15, 10}}}));
   EXPECT_TRUE(r["result"]["occupied"].get<bool>());
 }
@@ -151,19 +143,19 @@ TEST(ServerMethods, ShadowVolumeErrorsSayWhy) {
   CityServer s(env);
   LineClient c(s.socket);
   json r = c.call(req(1, "shadow_volume", {{"building", 0}, {"time", kNight}}));
-  EXPECT_EQ(code_of(r), ec::kUnavailable) << r.dump();
+  EXPECT_EQ(error_code_of(r), ec::kUnavailable) << r.dump();
   EXPECT_NE(r["error"]["message"].get<std::string>().find("below the horizon"), std::string::npos);
   r = c.call(req(2, "shadow_volume", {{"building", 1}, {"time", kNoon}}));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   r = c.call(req(3, "shadow_volume", {{"building_id", "nope"}, {"time", kNoon}}));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   EXPECT_NE(r["error"]["message"].get<std::string>().find("nope"), std::string::npos);
   r = c.call(req(4, "shadow_volume", {{"building", 0}, {"building_id", "box"}, {"time", kNoon}}));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   r = c.call(req(5, "shadow_volume", {{"building", 0}}));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   r = c.call(req(6, "shadow_volume", {{"building", 0}, {"time", kNoon}, {"max_length_m", 0}}));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
 }
 
 json plan_params(const json& start, const json& goal) {
@@ -204,24 +196,24 @@ TEST(ServerMethods, PlanErrorsNameTheFieldAndOccupiedStartIsAStatus) {
   json v = plan_params({-45, -45, 20}, {45, -45, 20});
   v["vehicle"] = {{"speed_mps", -1}};
   r = c.call(req(6, "plan", v));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   EXPECT_NE(r["error"]["message"].get<std::string>().find("params: vehicle.speed_mps: must be"),
             std::string::npos)
       << r.dump();
   json p = plan_params({-45, -45, 20}, {45, -45, 20});
   p["city"] = "/etc";  // clients cannot name files
   r = c.call(req(2, "plan", p));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   EXPECT_NE(r["error"]["message"].get<std::string>().find("params.city"), std::string::npos);
   p = plan_params({-45, -45, 20}, {45, -45, 20});
   p["planning"]["planner"] = "teleport";
   r = c.call(req(3, "plan", p));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   EXPECT_NE(r["error"]["message"].get<std::string>().find("teleport"), std::string::npos);
   p = plan_params({-45, -45, 20}, {45, -45, 20});
   p["mission"].erase("departure");
   r = c.call(req(4, "plan", p));
-  EXPECT_EQ(code_of(r), ec::kInvalidParams);
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   r = c.call(req(5, "occupied", {{"point", {0, 0, 10}}}));
   EXPECT_FALSE(r["result"]["occupied"].get<bool>());
 }

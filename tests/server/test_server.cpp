@@ -3,7 +3,9 @@
 // clients, slow and vanishing clients, tokens, and the graceful stop.
 #include "box_env.hpp"
 #include "line_client.hpp"
+#include "requests.hpp"
 #include "running_server.hpp"
+#include "support/files.hpp"
 
 #include "helio/mapping/errors.hpp"
 #include "helio/server/protocol.hpp"
@@ -29,27 +31,12 @@ namespace helio::server {
 namespace {
 
 using nlohmann::json;
-using test::BoxEnv;
-using test::LineClient;
+using namespace test;  // BoxEnv, LineClient, RunningServer, kNoon, kNight, req, ...
 namespace ec = error_code;
 
-const char* const kNoon = "2024-06-21T11:00:00Z";   // sun high in the south at 13.4 E
-const char* const kNight = "2024-06-21T23:00:00Z";  // sun below the horizon at 52 N
-
-std::filesystem::path temp_dir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "helio-server-XXXXXX").string();
-  if (!::mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
+std::filesystem::path temp_dir() { return helio::test::make_temp_dir("helio-server-"); }
 
 using Running = test::RunningServer;
-
-json req(json id, const std::string& method, json params = json::object()) {
-  return {
-      {"jsonrpc", "2.0"}, {"id", std::move(id)}, {"method", method}, {"params", std::move(params)}};
-}
-
-int error_code_of(const json& reply) { return reply.at("error").at("code").get<int>(); }
 
 /// Polls (at most ~2 s) until the server reports n open connections.
 bool eventually_connections(const Server& s, std::size_t n) {

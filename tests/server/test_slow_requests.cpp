@@ -9,6 +9,7 @@
 #include "box_env.hpp"
 #include "city_fixture.hpp"
 #include "line_client.hpp"
+#include "requests.hpp"
 #include "running_server.hpp"
 
 #include "helio/mapping/errors.hpp"
@@ -34,11 +35,8 @@ namespace helio::server {
 namespace {
 
 using nlohmann::json;
-using test::BoxEnv;
-using test::LineClient;
+using namespace test;  // BoxEnv, LineClient, RunningServer, kNoon, kNight, req, ...
 namespace ec = error_code;
-
-const char* const kNoon = "2024-06-21T11:00:00Z";  // sun high in the south at 13.4 E
 
 /// BoxEnv whose sun() can be made to block; every other method answers at once, except
 /// clearance() after clearance_unready(): it then says its map is not built, and the first
@@ -109,9 +107,6 @@ ServerOptions with_limit(double seconds) {
   return o;
 }
 
-json req(int id, const std::string& method, json params) {
-  return {{"id", id}, {"method", method}, {"params", std::move(params)}};
-}
 json shadow_volume(int id) { return req(id, "shadow_volume", {{"building", 0}, {"time", kNoon}}); }
 // BoxEnv hand values (box_env.hpp): at noon the point north of the box, low, is in its
 // shadow; a point far in the south-west is lit.
