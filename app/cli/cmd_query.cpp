@@ -3,6 +3,7 @@
 
 #include "helio/app/world.hpp"
 #include "helio/mapping/errors.hpp"
+#include "helio/mapping/json_reader.hpp"
 #include "helio/server/client.hpp"
 #include "helio/server/methods.hpp"
 #include "helio/server/protocol.hpp"
@@ -110,15 +111,7 @@ json build_params(const std::string& method, const std::vector<std::string>& a,
       throw helio::RangeError(
           "query plan: give REQUEST.json (a scenario's vehicle, planning, "
           "mission and privacy; the world is the server's)");
-    std::ifstream in(a[0], std::ios::binary);
-    if (!in) throw helio::InputError(a[0] + ": cannot open file");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    try {
-      p = json::parse(ss.str());
-    } catch (const json::parse_error& e) {
-      throw helio::InputError(a[0] + ": malformed JSON: " + e.what());
-    }
+    p = helio::read_json_file(a[0]);
     if (!p.is_object()) throw helio::InputError(a[0] + ": expected a JSON object");
   } else {
     throw helio::RangeError("query: unknown method '" + method + "' (" + method_list(", ") + ")");

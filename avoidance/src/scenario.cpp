@@ -8,7 +8,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <fstream>
 #include <numbers>
 
 namespace helio::avoidance {
@@ -48,105 +47,90 @@ DynamicObstacle parse_obstacle(const JsonReader& f) {
   return o;
 }
 
-void read_kinematics(const JsonReader& g, KinematicsParams& p) {
-  g.read("speed_mps", p.speed_mps);
-  g.read("v_min_mps", p.v_min_mps);
-  g.read("v_max_mps", p.v_max_mps);
-  read_degrees(g, "u_max_deg_s", p.u_max_rad_s);
-  g.read("altitude_m", p.altitude_m);
-  g.read("body_radius_m", p.body_radius_m);
+/// The field that reads `key` in degrees into the member `Member` in radians.
+template <auto Member>
+auto degrees_field(std::string_view key) {
+  return JsonField<MemberClass<Member>>{
+      key, [](const JsonReader& r, const JsonField<MemberClass<Member>>& f,
+              MemberClass<Member>& out) { read_degrees(r, f.key, out.*Member); }};
 }
 
-void read_sensor(const JsonReader& g, SensorParams& p) {
-  g.read("range_m", p.range_m);
-  read_degrees(g, "h_fov_deg", p.h_fov_rad);
-  read_degrees(g, "v_fov_deg", p.v_fov_rad);
-  g.read_integer("h_rays", p.h_rays);
-  g.read_integer("v_rays", p.v_rays);
-  g.read("rate_hz", p.rate_hz);
-  g.read("range_noise_m", p.range_noise_m);
-  g.read("dropout", p.dropout);
+// The objects of "avoidance" (docs/avoidance.md), one row a key: allowed keys and reads.
+const std::vector<JsonField<KinematicsParams>> kKinematicsFields{
+    json_field<&KinematicsParams::speed_mps>("speed_mps"),
+    json_field<&KinematicsParams::v_min_mps>("v_min_mps"),
+    json_field<&KinematicsParams::v_max_mps>("v_max_mps"),
+    degrees_field<&KinematicsParams::u_max_rad_s>("u_max_deg_s"),
+    json_field<&KinematicsParams::altitude_m>("altitude_m"),
+    json_field<&KinematicsParams::body_radius_m>("body_radius_m")};
+
+const std::vector<JsonField<SensorParams>> kSensorFields{
+    json_field<&SensorParams::range_m>("range_m"),
+    degrees_field<&SensorParams::h_fov_rad>("h_fov_deg"),
+    degrees_field<&SensorParams::v_fov_rad>("v_fov_deg"),
+    json_field<&SensorParams::h_rays>("h_rays"),
+    json_field<&SensorParams::v_rays>("v_rays"),
+    json_field<&SensorParams::rate_hz>("rate_hz"),
+    json_field<&SensorParams::range_noise_m>("range_noise_m"),
+    json_field<&SensorParams::dropout>("dropout")};
+
+const std::vector<JsonField<PerceptionParams>> kPerceptionFields{
+    json_field<&PerceptionParams::voxel_leaf_m>("voxel_leaf_m"),
+    json_field<&PerceptionParams::known_map_tolerance_m>("known_map_tolerance_m"),
+    json_field<&PerceptionParams::cluster_tolerance_m>("cluster_tolerance_m"),
+    json_field<&PerceptionParams::min_cluster_points>("min_cluster_points"),
+    json_field<&PerceptionParams::max_cluster_input>("max_cluster_input"),
+    json_field<&PerceptionParams::gate_m>("gate_m"),
+    json_field<&PerceptionParams::max_missed_frames>("max_missed_frames"),
+    json_field<&PerceptionParams::max_unseen_s>("max_unseen_s"),
+    json_field<&PerceptionParams::process_noise>("process_noise"),
+    json_field<&PerceptionParams::measurement_noise_m>("measurement_noise_m")};
+
+const std::vector<JsonField<ControllerParams>> kControllerFields{
+    json_field<&ControllerParams::lookahead_m>("lookahead_m"),
+    degrees_field<&ControllerParams::alpha_safe_rad>("alpha_safe_deg"),
+    degrees_field<&ControllerParams::theta_rad>("theta_deg"),
+    json_field<&ControllerParams::trigger_distance_m>("trigger_distance_m"),
+    json_field<&ControllerParams::safety_distance_m>("safety_distance_m"),
+    json_field<&ControllerParams::obstacle_speed_bound_mps>("obstacle_speed_bound_mps"),
+    degrees_field<&ControllerParams::heading_tolerance_rad>("heading_tolerance_deg"),
+    json_field<&ControllerParams::replan_distance_m>("replan_distance_m"),
+    json_field<&ControllerParams::replan_interval_s>("replan_interval_s"),
+    json_field<&ControllerParams::goal_tolerance_m>("goal_tolerance_m"),
+    json_field<&ControllerParams::building_veto_step_m>("building_veto_step_m"),
+    json_field<&ControllerParams::long_way_clearance_fraction>("long_way_clearance_fraction"),
+    degrees_field<&ControllerParams::guard_probe_near_rad>("guard_probe_near_deg"),
+    degrees_field<&ControllerParams::guard_probe_far_rad>("guard_probe_far_deg"),
+    json_field<&ControllerParams::guard_probe_step_m>("guard_probe_step_m")};
+
+const std::vector<JsonField<SimParams>> kSimulationFields{
+    json_field<&SimParams::dt_s>("dt_s"),
+    json_field<&SimParams::max_time_s>("max_time_s"),
+    json_field<&SimParams::solar_interval_s>("solar_interval_s"),
+    json_field<&SimParams::seed>("seed"),
+    json_field<&SimParams::velocity_error_min_hits>("velocity_error_min_hits"),
+    json_field<&SimParams::velocity_error_gate_m>("velocity_error_gate_m")};
+
+void read_obstacles(const JsonReader& av, const JsonField<DynamicScenario>& f,
+                    DynamicScenario& sc) {
+  const std::string_view key = f.key;
+  if (!av.has(key)) return;
+  const json& obs = av.array(key);
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    sc.obstacles.push_back(parse_obstacle(
+        JsonReader(obs[i], av.source(), av.path_of(key) + "[" + std::to_string(i) + "]",
+                   {"name", "shape", "radius_m", "size_m", "start", "velocity", "waypoints",
+                    "speed_mps", "loop"})));
 }
 
-void read_perception(const JsonReader& g, PerceptionParams& p) {
-  g.read("voxel_leaf_m", p.voxel_leaf_m);
-  g.read("known_map_tolerance_m", p.known_map_tolerance_m);
-  g.read("cluster_tolerance_m", p.cluster_tolerance_m);
-  g.read_integer("min_cluster_points", p.min_cluster_points);
-  g.read_integer("max_cluster_input", p.max_cluster_input);
-  g.read("gate_m", p.gate_m);
-  g.read_integer("max_missed_frames", p.max_missed_frames);
-  g.read("max_unseen_s", p.max_unseen_s);
-  g.read("process_noise", p.process_noise);
-  g.read("measurement_noise_m", p.measurement_noise_m);
-}
-
-void read_controller(const JsonReader& g, ControllerParams& p) {
-  g.read("lookahead_m", p.lookahead_m);
-  read_degrees(g, "alpha_safe_deg", p.alpha_safe_rad);
-  read_degrees(g, "theta_deg", p.theta_rad);
-  g.read("trigger_distance_m", p.trigger_distance_m);
-  g.read("safety_distance_m", p.safety_distance_m);
-  g.read("obstacle_speed_bound_mps", p.obstacle_speed_bound_mps);
-  read_degrees(g, "heading_tolerance_deg", p.heading_tolerance_rad);
-  g.read("replan_distance_m", p.replan_distance_m);
-  g.read("replan_interval_s", p.replan_interval_s);
-  g.read("goal_tolerance_m", p.goal_tolerance_m);
-  g.read("building_veto_step_m", p.building_veto_step_m);
-  g.read("long_way_clearance_fraction", p.long_way_clearance_fraction);
-  read_degrees(g, "guard_probe_near_deg", p.guard_probe_near_rad);
-  read_degrees(g, "guard_probe_far_deg", p.guard_probe_far_rad);
-  g.read("guard_probe_step_m", p.guard_probe_step_m);
-}
-
-void read_simulation(const JsonReader& g, SimParams& p) {
-  g.read("dt_s", p.dt_s);
-  g.read("max_time_s", p.max_time_s);
-  g.read("solar_interval_s", p.solar_interval_s);
-  g.read_integer("seed", p.seed);
-  g.read_integer("velocity_error_min_hits", p.velocity_error_min_hits);
-  g.read("velocity_error_gate_m", p.velocity_error_gate_m);
-}
-
-/// The "avoidance" object into sc (all parts optional).
-void read_avoidance(const JsonReader& av, DynamicScenario& sc) {
-  if (av.has("kinematics"))
-    read_kinematics(av.object("kinematics", {"speed_mps", "v_min_mps", "v_max_mps", "u_max_deg_s",
-                                             "altitude_m", "body_radius_m"}),
-                    sc.kinematics);
-  if (av.has("sensor"))
-    read_sensor(av.object("sensor", {"range_m", "h_fov_deg", "v_fov_deg", "h_rays", "v_rays",
-                                     "rate_hz", "range_noise_m", "dropout"}),
-                sc.sensor);
-  if (av.has("perception"))
-    read_perception(
-        av.object("perception",
-                  {"voxel_leaf_m", "known_map_tolerance_m", "cluster_tolerance_m",
-                   "min_cluster_points", "max_cluster_input", "gate_m", "max_missed_frames",
-                   "max_unseen_s", "process_noise", "measurement_noise_m"}),
-        sc.perception);
-  if (av.has("controller"))
-    read_controller(
-        av.object("controller",
-                  {"lookahead_m", "alpha_safe_deg", "theta_deg", "trigger_distance_m",
-                   "safety_distance_m", "obstacle_speed_bound_mps", "heading_tolerance_deg",
-                   "replan_distance_m", "replan_interval_s", "goal_tolerance_m",
-                   "building_veto_step_m", "long_way_clearance_fraction", "guard_probe_near_deg",
-                   "guard_probe_far_deg", "guard_probe_step_m"}),
-        sc.controller);
-  if (av.has("simulation"))
-    read_simulation(av.object("simulation", {"dt_s", "max_time_s", "solar_interval_s", "seed",
-                                             "velocity_error_min_hits", "velocity_error_gate_m"}),
-                    sc.sim);
-  if (av.has("obstacles")) {
-    const json& obs = av.array("obstacles");
-    for (std::size_t i = 0; i < obs.size(); ++i)
-      sc.obstacles.push_back(parse_obstacle(
-          JsonReader(obs[i], av.source(), av.path_of("obstacles") + "[" + std::to_string(i) + "]",
-                     {"name", "shape", "radius_m", "size_m", "start", "velocity", "waypoints",
-                      "speed_mps", "loop"})));
-  }
-}
+/// The "avoidance" object (all parts optional).
+const std::vector<JsonField<DynamicScenario>> kAvoidanceFields{
+    object_field<&DynamicScenario::kinematics, kKinematicsFields>("kinematics"),
+    object_field<&DynamicScenario::sensor, kSensorFields>("sensor"),
+    object_field<&DynamicScenario::perception, kPerceptionFields>("perception"),
+    object_field<&DynamicScenario::controller, kControllerFields>("controller"),
+    object_field<&DynamicScenario::sim, kSimulationFields>("simulation"),
+    {"obstacles", read_obstacles}};
 
 }  // namespace
 
@@ -189,10 +173,9 @@ DynamicScenario parse_dynamic_scenario(const json& j, const std::string& source,
   mission.erase("avoidance");
   sc.mission = planning::parse_mission_scenario(mission, source, base_dir);
   const json none = json::object();
-  const JsonReader av(
-      j.contains("avoidance") ? j["avoidance"] : none, source, "avoidance",
-      {"kinematics", "sensor", "perception", "controller", "simulation", "obstacles"});
-  read_avoidance(av, sc);
+  const JsonReader av(j.contains("avoidance") ? j["avoidance"] : none, source, "avoidance",
+                      keys_of(kAvoidanceFields));
+  read_fields(av, kAvoidanceFields, sc);
   const bool altitude_given = j.contains("avoidance") && j["avoidance"].contains("kinematics") &&
                               j["avoidance"]["kinematics"].contains("altitude_m");
   // Fixed altitude (the report's model): the mission's start height unless given; the
@@ -217,15 +200,7 @@ DynamicScenario parse_dynamic_scenario(const json& j, const std::string& source,
 }
 
 DynamicScenario load_dynamic_scenario(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot open file");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw InputError(file.string() + ": malformed JSON: " + e.what());
-  }
-  return parse_dynamic_scenario(j, file.string(), file.parent_path());
+  return parse_dynamic_scenario(read_json_file(file), file.string(), file.parent_path());
 }
 
 }  // namespace helio::avoidance

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -21,6 +22,17 @@ std::string join(const std::vector<std::string_view>& keys) {
 }
 
 }  // namespace
+
+nlohmann::json read_json_file(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string() + ": cannot open file");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    // e.what() carries "parse error at line L, column C".
+    throw InputError(file.string() + ": malformed JSON: " + e.what());
+  }
+}
 
 std::string JsonRange::describe() const {
   const bool lo_inf = std::isinf(lo), hi_inf = std::isinf(hi);

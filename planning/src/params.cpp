@@ -6,7 +6,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 namespace helio::planning {
@@ -96,15 +95,7 @@ VehicleParams vehicle_params_from_json(const nlohmann::json& j, const std::strin
 }
 
 VehicleParams load_vehicle_params(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path + ": malformed JSON: " + e.what());
-  }
-  return vehicle_params_from_json(j, path);
+  return vehicle_params_from_json(read_json_file(path), path);
 }
 
 void to_json(nlohmann::json& j, const VehicleParams& p) {

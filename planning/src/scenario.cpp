@@ -9,7 +9,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
 
 namespace helio::planning {
 namespace {
@@ -131,30 +130,43 @@ void read_prism_scene(const JsonReader& root, const FixedSun& sun, MissionScenar
   s.prisms = pc;
 }
 
+// The "planning" object (docs/scenarios.md), one row a key: its allowed keys and its reads.
+const std::vector<JsonField<PlanRequest>> kPlanningFields{
+    json_field<&PlanRequest::resolution_m>("resolution_m", JsonRange::positive()),
+    json_field<&PlanRequest::clearance_m>("clearance_m", JsonRange::non_negative()),
+    {"objective",
+     [](const JsonReader& p, const JsonField<PlanRequest>& f, PlanRequest& r) {
+       p.read_choice(f.key, r.objective,
+                     {{"energy", Objective::Energy},
+                      {"time", Objective::Time},
+                      {"distance", Objective::Length},
+                      {"length", Objective::Length},
+                      {"privacy", Objective::Privacy}});
+     }},
+    json_field<&PlanRequest::planner>("planner"),
+    {"time_model",
+     [](const JsonReader& p, const JsonField<PlanRequest>& f, PlanRequest& r) {
+       p.read_choice(f.key, r.time_model,
+                     {{"static", TimeModel::Static}, {"exact", TimeModel::Exact}});
+     }},
+    json_field<&PlanRequest::seed>("seed")};
+
+// The search limits, in the same "planning" object.
+const std::vector<JsonField<PlanLimits>> kLimitFields{
+    json_field<&PlanLimits::max_labels>("max_labels"),
+    json_field<&PlanLimits::max_expansions>("max_expansions"),
+    json_field<&PlanLimits::max_privacy_steps>("max_privacy_steps"),
+    json_field<&PlanLimits::max_planning_time_s>("max_planning_time_s", JsonRange::positive()),
+    json_field<&PlanLimits::max_flight_time_s>("max_flight_time_s", JsonRange::non_negative()),
+    json_field<&PlanLimits::sampling_time_s>("sampling_time_s", JsonRange::positive())};
+
 void read_planning(const JsonReader& root, PlanRequest& r) {
   if (!root.has("planning")) return;
-  const JsonReader p =
-      root.object("planning", {"resolution_m", "clearance_m", "objective", "planner", "time_model",
-                               "seed", "max_planning_time_s", "max_labels", "max_expansions",
-                               "max_flight_time_s", "max_privacy_steps", "sampling_time_s"});
-  p.read("resolution_m", r.resolution_m, JsonRange::positive());
-  p.read("clearance_m", r.clearance_m, JsonRange::non_negative());
-  p.read_choice("objective", r.objective,
-                {{"energy", Objective::Energy},
-                 {"time", Objective::Time},
-                 {"distance", Objective::Length},
-                 {"length", Objective::Length},
-                 {"privacy", Objective::Privacy}});
-  p.read("planner", r.planner);
-  p.read_choice("time_model", r.time_model,
-                {{"static", TimeModel::Static}, {"exact", TimeModel::Exact}});
-  p.read_integer("seed", r.seed);
-  p.read_integer("max_labels", r.limits.max_labels);
-  p.read_integer("max_expansions", r.limits.max_expansions);
-  p.read_integer("max_privacy_steps", r.limits.max_privacy_steps);
-  p.read("max_planning_time_s", r.limits.max_planning_time_s, JsonRange::positive());
-  p.read("max_flight_time_s", r.limits.max_flight_time_s, JsonRange::non_negative());
-  p.read("sampling_time_s", r.limits.sampling_time_s, JsonRange::positive());
+  std::vector<std::string_view> keys = keys_of(kPlanningFields);
+  for (const std::string_view k : keys_of(kLimitFields)) keys.push_back(k);
+  const JsonReader p = root.object("planning", keys);
+  read_fields(p, kPlanningFields, r);
+  read_fields(p, kLimitFields, r.limits);
 }
 
 void read_mission(const JsonReader& root, MissionScenario& s) {
@@ -240,16 +252,7 @@ MissionScenario parse_mission_scenario(const json& j, const std::string& source,
 }
 
 MissionScenario load_mission_scenario(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot open file");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::parse_error& e) {
-    // e.what() carries "parse error at line L, column C".
-    throw InputError(file.string() + ": malformed JSON: " + e.what());
-  }
-  return parse_mission_scenario(j, file.string(), file.parent_path());
+  return parse_mission_scenario(read_json_file(file), file.string(), file.parent_path());
 }
 
 ScenarioWorld prism_world(const PrismSceneConfig& prisms) {

@@ -2,6 +2,7 @@
 #include "helio/shadow/solar.hpp"
 
 #include "helio/mapping/errors.hpp"
+#include "helio/mapping/json_reader.hpp"
 #include "helio/mapping/units.hpp"
 
 #include <nlohmann/json.hpp>
@@ -10,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace helio::shadow {
 namespace {
@@ -20,10 +23,9 @@ std::string num(double v) {
   return buf;
 }
 
-void require(bool ok, const std::string& field, double value, const char* range) {
-  if (!ok) {
-    throw RangeError("solar parameters: " + field + " = " + num(value) + " must be " + range);
-  }
+void require(bool ok, const std::string& where, const char* field, double value,
+             const char* range) {
+  if (!ok) throw RangeError(where + ": " + field + " = " + num(value) + " must be " + range);
 }
 
 }  // namespace
@@ -74,42 +76,57 @@ double altitude_transmittance(double altitude_m, double alpha, double beta, doub
   return std::clamp(tau, 0.0, alpha);
 }
 
-void SolarParams::validate() const {
-  panel.validate("solar parameters");
+void SolarParams::validate(const std::string& where) const {
+  panel.validate(where);
   if (cloud) {
-    require(std::isfinite(cloud->base_m), "cloud.base_m", cloud->base_m, "finite");
-    require(std::isfinite(cloud->top_m) && cloud->top_m >= cloud->base_m, "cloud.top_m",
+    require(std::isfinite(cloud->base_m), where, "cloud.base_m", cloud->base_m, "finite");
+    require(std::isfinite(cloud->top_m) && cloud->top_m >= cloud->base_m, where, "cloud.top_m",
             cloud->top_m, ">= cloud.base_m");
-    require(std::isfinite(cloud->extinction_per_m) && cloud->extinction_per_m >= 0,
+    require(std::isfinite(cloud->extinction_per_m) && cloud->extinction_per_m >= 0, where,
             "cloud.extinction_per_m", cloud->extinction_per_m, ">= 0 1/m");
   }
   if (altitude_transmittance) {
     const auto& a = *altitude_transmittance;
-    require(std::isfinite(a.alpha) && a.alpha > 0 && a.alpha <= 1, "altitude_transmittance.alpha",
-            a.alpha, "in (0, 1] (a transmittance)");
-    require(std::isfinite(a.beta) && a.beta >= 0 && a.beta <= a.alpha,
+    require(std::isfinite(a.alpha) && a.alpha > 0 && a.alpha <= 1, where,
+            "altitude_transmittance.alpha", a.alpha, "in (0, 1] (a transmittance)");
+    require(std::isfinite(a.beta) && a.beta >= 0 && a.beta <= a.alpha, where,
             "altitude_transmittance.beta", a.beta, "in [0, alpha]");
-    require(std::isfinite(a.scale_height_m) && a.scale_height_m > 0,
+    require(std::isfinite(a.scale_height_m) && a.scale_height_m > 0, where,
             "altitude_transmittance.scale_height_m", a.scale_height_m, "> 0 m");
   }
 }
 
 namespace {
 
-double get_number(const nlohmann::json& j, const std::string& where) {
-  if (!j.is_number()) throw InputError("solar parameters: " + where + " must be a number");
-  return j.get<double>();
-}
+// The keys of a "solar" object (solar.hpp), one row a key: the strict reader's allowed keys
+// and its reads. Ranges are SolarParams::validate's, checked once the whole object is read.
+const std::vector<JsonField<PanelParams>> kPanelFields{
+    json_field<&PanelParams::efficiency>("efficiency"),
+    json_field<&PanelParams::area_m2>("panel_area_m2"),
+    json_field<&PanelParams::irradiance_w_m2>("irradiance_w_m2")};
 
-void check_keys(const nlohmann::json& j, const std::string& where,
-                std::initializer_list<const char*> allowed) {
-  if (!j.is_object()) throw InputError("solar parameters: " + where + " must be an object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    if (std::none_of(allowed.begin(), allowed.end(),
-                     [&](const char* k) { return it.key() == k; })) {
-      throw InputError("solar parameters: unknown key '" + it.key() + "' in " + where);
-    }
+const std::vector<JsonField<CloudLayer>> kCloudFields{
+    json_field<&CloudLayer::base_m>("base_m"), json_field<&CloudLayer::top_m>("top_m"),
+    json_field<&CloudLayer::extinction_per_m>("extinction_per_m")};
+
+const std::vector<JsonField<AltitudeTransmittance>> kTransmittanceFields{
+    json_field<&AltitudeTransmittance::alpha>("alpha"),
+    json_field<&AltitudeTransmittance::beta>("beta"),
+    json_field<&AltitudeTransmittance::scale_height_m>("scale_height_m")};
+
+/// An optional part: null removes it, an object is read over the current one (or the defaults).
+template <class T>
+void read_optional(const JsonReader& r, std::string_view key,
+                   const std::vector<JsonField<T>>& fields, std::optional<T>& out) {
+  const nlohmann::json* v = r.get(key);
+  if (!v) return;
+  if (v->is_null()) {
+    out.reset();
+    return;
   }
+  T part = out.value_or(T{});
+  read_fields(r.object(key, keys_of(fields)), fields, part);
+  out = part;
 }
 
 }  // namespace
@@ -134,61 +151,23 @@ void to_json(nlohmann::json& j, const SolarParams& p) {
   }
 }
 
+SolarParams solar_params_from_json(const nlohmann::json& j, const std::string& source,
+                                   const std::string& path, SolarParams base) {
+  std::vector<std::string_view> keys = keys_of(kPanelFields);
+  for (const std::string_view k : {"irradiance_model", "cloud", "altitude_transmittance"})
+    keys.push_back(k);
+  const JsonReader r(j, source, path, keys);
+  read_fields(r, kPanelFields, base.panel);
+  r.read_choice("irradiance_model", base.irradiance_model,
+                {{"constant", IrradianceModel::constant}, {"meinel", IrradianceModel::meinel}});
+  read_optional(r, "cloud", kCloudFields, base.cloud);
+  read_optional(r, "altitude_transmittance", kTransmittanceFields, base.altitude_transmittance);
+  base.validate(r.where(""));
+  return base;
+}
+
 void from_json(const nlohmann::json& j, SolarParams& p) {
-  check_keys(j, "solar",
-             {"efficiency", "panel_area_m2", "irradiance_model", "irradiance_w_m2", "cloud",
-              "altitude_transmittance"});
-  SolarParams out = p;
-  if (j.contains("efficiency")) out.panel.efficiency = get_number(j["efficiency"], "efficiency");
-  if (j.contains("panel_area_m2")) {
-    out.panel.area_m2 = get_number(j["panel_area_m2"], "panel_area_m2");
-  }
-  if (j.contains("irradiance_w_m2")) {
-    out.panel.irradiance_w_m2 = get_number(j["irradiance_w_m2"], "irradiance_w_m2");
-  }
-  if (j.contains("irradiance_model")) {
-    const auto& m = j["irradiance_model"];
-    if (m == "constant") {
-      out.irradiance_model = IrradianceModel::constant;
-    } else if (m == "meinel") {
-      out.irradiance_model = IrradianceModel::meinel;
-    } else {
-      throw InputError(
-          "solar parameters: irradiance_model must be \"constant\" or \"meinel\", got " + m.dump());
-    }
-  }
-  if (j.contains("cloud")) {
-    const auto& c = j["cloud"];
-    if (c.is_null()) {
-      out.cloud.reset();
-    } else {
-      check_keys(c, "cloud", {"base_m", "top_m", "extinction_per_m"});
-      CloudLayer layer = out.cloud.value_or(CloudLayer{});
-      if (c.contains("base_m")) layer.base_m = get_number(c["base_m"], "cloud.base_m");
-      if (c.contains("top_m")) layer.top_m = get_number(c["top_m"], "cloud.top_m");
-      if (c.contains("extinction_per_m")) {
-        layer.extinction_per_m = get_number(c["extinction_per_m"], "cloud.extinction_per_m");
-      }
-      out.cloud = layer;
-    }
-  }
-  if (j.contains("altitude_transmittance")) {
-    const auto& a = j["altitude_transmittance"];
-    if (a.is_null()) {
-      out.altitude_transmittance.reset();
-    } else {
-      check_keys(a, "altitude_transmittance", {"alpha", "beta", "scale_height_m"});
-      AltitudeTransmittance t = out.altitude_transmittance.value_or(AltitudeTransmittance{});
-      if (a.contains("alpha")) t.alpha = get_number(a["alpha"], "altitude_transmittance.alpha");
-      if (a.contains("beta")) t.beta = get_number(a["beta"], "altitude_transmittance.beta");
-      if (a.contains("scale_height_m")) {
-        t.scale_height_m = get_number(a["scale_height_m"], "altitude_transmittance.scale_height_m");
-      }
-      out.altitude_transmittance = t;
-    }
-  }
-  out.validate();
-  p = out;
+  p = solar_params_from_json(j, "solar parameters", "", p);
 }
 
 double beam_irradiance(const SolarParams& params, const SunPosition& sun, double altitude_m) {

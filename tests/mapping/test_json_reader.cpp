@@ -6,6 +6,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
 using nlohmann::json;
 
 namespace {
@@ -78,4 +85,66 @@ TEST(JsonReader, OutOfRangeIsRangeErrorNamingThePathAndTheRule) {
   EXPECT_EQ(x, 7);
   EXPECT_EQ(message_of<helio::InputError>([&] { (void)e.require("a"); }),
             "s: a: missing (required)");
+}
+
+namespace {
+
+struct Gimbal {
+  double pitch_deg = 0;
+  int steps = 1;
+  bool locked = false;
+};
+struct Rig {
+  std::string name = "none";
+  Gimbal gimbal;
+};
+
+const std::vector<helio::JsonField<Gimbal>> kGimbalFields{
+    helio::json_field<&Gimbal::pitch_deg>("pitch_deg", helio::JsonRange::closed(-90, 90)),
+    helio::json_field<&Gimbal::steps>("steps"), helio::json_field<&Gimbal::locked>("locked")};
+
+const std::vector<helio::JsonField<Rig>> kRigFields{
+    helio::json_field<&Rig::name>("name"),
+    helio::object_field<&Rig::gimbal, kGimbalFields>("gimbal")};
+
+Rig read_rig(const char* text) {
+  const json j = json::parse(text);
+  const helio::JsonReader r(j, "rig.json", "", helio::keys_of(kRigFields));
+  Rig rig;
+  helio::read_fields(r, kRigFields, rig);
+  return rig;
+}
+
+}  // namespace
+
+TEST(JsonReader, FieldTablesGiveTheAllowedKeysAndTheReads) {
+  const Rig rig = read_rig(R"({"name": "left", "gimbal": {"pitch_deg": -30, "steps": 4}})");
+  EXPECT_EQ(rig.name, "left");
+  EXPECT_EQ(rig.gimbal.pitch_deg, -30);
+  EXPECT_EQ(rig.gimbal.steps, 4);
+  EXPECT_FALSE(rig.gimbal.locked);  // absent: the default stays
+  // A key not in the table is unknown; a row's range and the member's type are checked.
+  EXPECT_EQ(message_of<helio::InputError>([] { read_rig(R"({"gimbal": {"yaw_deg": 1}})"); }),
+            "rig.json: gimbal.yaw_deg: unknown key (allowed: pitch_deg, steps, locked)");
+  EXPECT_EQ(message_of<helio::RangeError>([] { read_rig(R"({"gimbal": {"pitch_deg": 95}})"); }),
+            "rig.json: gimbal.pitch_deg: must be in [-90, 90] (got 95)");
+  EXPECT_NE(message_of<helio::RangeError>([] {
+              read_rig(R"({"gimbal": {"steps": 2.5}})");
+            }).find("rig.json: gimbal.steps: must be an integer"),
+            std::string::npos);
+  EXPECT_EQ(message_of<helio::InputError>([] { read_rig(R"({"gimbal": {"locked": 1}})"); }),
+            "rig.json: gimbal.locked: must be true or false");
+}
+
+TEST(JsonReader, JsonFileErrorsNameTheFile) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  const std::filesystem::path missing = dir / "helio_no_such_file.json";
+  EXPECT_EQ(message_of<helio::InputError>([&] { helio::read_json_file(missing); }),
+            missing.string() + ": cannot open file");
+  const std::filesystem::path bad = dir / ("helio_bad_" + std::to_string(::getpid()) + ".json");
+  std::ofstream(bad) << "{\"a\": [1, 2}";
+  const std::string m = message_of<helio::InputError>([&] { helio::read_json_file(bad); });
+  std::filesystem::remove(bad);
+  EXPECT_EQ(m.rfind(bad.string() + ": malformed JSON: ", 0), 0u) << m;
+  EXPECT_NE(m.find("line 1"), std::string::npos) << m;
 }

@@ -217,7 +217,8 @@ TEST(Solar, ParamsJson) {
   EXPECT_THROW(parse(R"({"efficency": 0.2})"), helio::InputError);  // misspelt key
   EXPECT_THROW(parse(R"({"cloud": {"base": 1}})"), helio::InputError);
   EXPECT_THROW(parse(R"({"efficiency": "high"})"), helio::InputError);
-  EXPECT_THROW(parse(R"({"irradiance_model": "ashrae"})"), helio::InputError);
+  // A value outside its set of names is a range error, as everywhere in the strict reader.
+  EXPECT_THROW(parse(R"({"irradiance_model": "ashrae"})"), helio::RangeError);
   EXPECT_THROW(parse(R"({"panel_area_m2": -1})"), helio::RangeError);
   EXPECT_THROW(parse(R"({"efficiency": 1.5})"), helio::RangeError);
   EXPECT_THROW(parse(R"({"cloud": {"base_m": 2000, "top_m": 1000}})"), helio::RangeError);
@@ -229,6 +230,36 @@ TEST(Solar, ParamsJson) {
   } catch (const helio::RangeError& e) {
     EXPECT_NE(std::string(e.what()).find("panel_area_m2"), std::string::npos);
   }
+}
+
+/// The message of what `solar_params_from_json` throws for `text` read as the "solar" object of
+/// "city.json"; "" when it does not throw.
+std::string solar_error(const char* text) {
+  try {
+    solar_params_from_json(nlohmann::json::parse(text), "city.json", "solar");
+  } catch (const helio::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Solar, BadFieldMessagesNameTheFieldsPath) {
+  // Types and unknown keys: the strict reader's "source: dotted.path: problem".
+  EXPECT_EQ(solar_error(R"({"cloud": {"extinction_per_m": "thick"}})"),
+            "city.json: solar.cloud.extinction_per_m: must be a number");
+  EXPECT_EQ(solar_error(R"({"altitude_transmittance": {"alfa": 0.9}})")
+                .rfind("city.json: solar.altitude_transmittance.alfa: unknown key", 0),
+            0u);
+  EXPECT_EQ(solar_error(R"({"efficiency": true})"),
+            "city.json: solar.efficiency: must be a number");
+  // Ranges: the object's path, then the field below it.
+  EXPECT_EQ(solar_error(R"({"cloud": {"base_m": 2000, "top_m": 1000}})"),
+            "city.json: solar: cloud.top_m = 1000 must be >= cloud.base_m");
+  EXPECT_EQ(solar_error(R"({"altitude_transmittance": {"beta": 0.95}})"),
+            "city.json: solar: altitude_transmittance.beta = 0.95 must be in [0, alpha]");
+  EXPECT_EQ(solar_error(R"({"panel_area_m2": -1})"),
+            "city.json: solar: field 'panel_area_m2' = -1 must be >= 0 m^2");
+  EXPECT_EQ(solar_error(R"({"cloud": null, "irradiance_model": "meinel"})"), "");
 }
 
 TEST(Solar, EnergyIntegration) {

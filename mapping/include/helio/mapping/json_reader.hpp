@@ -11,11 +11,13 @@
 #include <nlohmann/json.hpp>
 
 #include <concepts>
+#include <filesystem>
 #include <initializer_list>
 #include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -91,6 +93,79 @@ class JsonReader {
   std::string source_, path_;
   std::vector<std::string_view> allowed_;
 };
+
+/// One key of a parameter object and how it is read into a T. A table of them is the object's
+/// one definition: its allowed keys (keys_of) and its reads (read_fields) come from the same
+/// rows, so a key cannot be allowed and never read, or read and not allowed.
+template <class T>
+struct JsonField {
+  std::string_view key;
+  void (*read)(const JsonReader& r, const JsonField& field, T& out);
+  JsonRange range = JsonRange::any();  ///< For numbers: the interval the value must lie in.
+};
+
+template <class T>
+std::vector<std::string_view> keys_of(const std::vector<JsonField<T>>& fields) {
+  std::vector<std::string_view> keys;
+  keys.reserve(fields.size());
+  for (const auto& f : fields) keys.push_back(f.key);
+  return keys;
+}
+
+/// Reads every field of the table that `r` holds into `out` (absent keys leave it unchanged).
+template <class T>
+void read_fields(const JsonReader& r, const std::vector<JsonField<T>>& fields, T& out) {
+  for (const auto& f : fields) f.read(r, f, out);
+}
+
+/// The object under `key` of `parent`, when present, read by its field table.
+template <class T>
+void read_object(const JsonReader& parent, std::string_view key,
+                 const std::vector<JsonField<T>>& fields, T& out) {
+  if (parent.has(key)) read_fields(parent.object(key, keys_of(fields)), fields, out);
+}
+
+namespace detail {
+template <class C, class M>
+C class_of(M C::*);
+}  // namespace detail
+
+/// The class of a pointer to member: MemberClass<&Params::speed_mps> is Params.
+template <auto Member>
+using MemberClass = decltype(detail::class_of(Member));
+
+/// The field that reads `key` into the member `Member`: a number within `range`, an integer
+/// (whole and non-negative), a bool, a string or a vector, by the member's type:
+/// json_field<&Params::speed_mps>("speed_mps", JsonRange::positive()).
+template <auto Member>
+JsonField<MemberClass<Member>> json_field(std::string_view key,
+                                          JsonRange range = JsonRange::any()) {
+  using C = MemberClass<Member>;
+  return {key,
+          [](const JsonReader& r, const JsonField<C>& f, C& out) {
+            auto& value = out.*Member;
+            using V = std::remove_cvref_t<decltype(value)>;
+            if constexpr (std::is_same_v<V, double>)
+              r.read(f.key, value, f.range);
+            else if constexpr (std::is_integral_v<V> && !std::is_same_v<V, bool>)
+              r.read_integer(f.key, value);
+            else
+              r.read(f.key, value);
+          },
+          range};
+}
+
+/// The field that reads the object under `key`, when present, into the member `Member` by the
+/// field table `Fields`: object_field<&Scenario::sensor, kSensorFields>("sensor").
+template <auto Member, const auto& Fields>
+JsonField<MemberClass<Member>> object_field(std::string_view key) {
+  return {key, [](const JsonReader& r, const JsonField<MemberClass<Member>>& f,
+                  MemberClass<Member>& out) { read_object(r, f.key, Fields, out.*Member); }};
+}
+
+/// A JSON file parsed; InputError "FILE: cannot open file" or "FILE: malformed JSON: parse
+/// error at line L, column C ...".
+nlohmann::json read_json_file(const std::filesystem::path& file);
 
 /// Readers for values that are not objects, named by their full path (e.g. "prisms[2].min").
 double json_number(const nlohmann::json& j, const std::string& source, const std::string& path);

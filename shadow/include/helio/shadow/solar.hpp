@@ -11,6 +11,7 @@
 
 #include <functional>
 #include <optional>
+#include <string>
 
 namespace helio::shadow {
 
@@ -88,11 +89,19 @@ struct SolarParams {
   std::optional<CloudLayer> cloud;                              ///< none by default
   std::optional<AltitudeTransmittance> altitude_transmittance;  ///< none by default
 
-  /// Throws RangeError naming the field when a value is out of range.
-  void validate() const;
+  /// Throws RangeError "<where>: <field> = <value> must be <range>" (field "cloud.top_m",
+  /// "altitude_transmittance.beta", ...) when a value is out of range.
+  void validate(const std::string& where = "solar parameters") const;
 };
 
 void to_json(nlohmann::json& j, const SolarParams& p);
+/// Reads a "solar" object (keys above) over `base` with the one strict reader (JsonReader):
+/// messages name `source` and the field's path below `path`, e.g.
+/// "scenario.json: solar.cloud.top_m: must be a number" or
+/// "scenario.json: solar: cloud.top_m = 10 must be >= cloud.base_m".
+SolarParams solar_params_from_json(const nlohmann::json& j, const std::string& source,
+                                   const std::string& path, SolarParams base = {});
+/// solar_params_from_json over `p`, source "solar parameters".
 void from_json(const nlohmann::json& j, SolarParams& p);
 
 /// Irradiance of the beam at altitude z (metres above sea level), normal to the beam, W/m^2:
