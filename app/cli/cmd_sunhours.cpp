@@ -2,7 +2,6 @@
 // cell at one height above the ground over a day, from the atlas rasteriser (one cell layer).
 #include "command_registry.hpp"
 
-#include "helio/app/plan_plots.hpp"
 #include "helio/app/plot.hpp"
 
 #include "helio/mapping/bundle.hpp"
@@ -63,9 +62,8 @@ void write_png(const std::filesystem::path& file, const shadow::AtlasGrid& g,
     }
   }
   app::plot::Figure fig(title, kFigureWidthPx);
-  auto& p = fig.add_panel("x east (m)", "y north (m)", kMapHeightPx);
-  p.set_range({g.x_min_m, g.x_max_m(), g.y_min_m, g.y_max_m()});
-  p.set_equal_aspect(true);
+  auto& p =
+      app::plot::map_panel(fig, {g.x_min_m, g.x_max_m(), g.y_min_m, g.y_max_m()}, kMapHeightPx);
   for (int b = kHourBins - 1; b >= 0; --b) {
     const auto c = viridis((b + 0.5) / kHourBins);
     char label[64];
@@ -73,7 +71,7 @@ void write_png(const std::filesystem::path& file, const shadow::AtlasGrid& g,
                   max_hours * (b + 1) / kHourBins);
     p.polygons(std::move(rings[std::size_t(b)]), {c[0], c[1], c[2]}, 1.0, std::nullopt, label);
   }
-  app::draw_roofs(p, mesh);
+  app::plot::draw_roofs(p, mesh);
   fig.write_png(file);
 }
 

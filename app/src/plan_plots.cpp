@@ -1,7 +1,5 @@
 #include "helio/app/plan_plots.hpp"
 
-#include "helio/mapping/city_model.hpp"
-
 #include "helio/shadow/time.hpp"
 
 #include <algorithm>
@@ -14,22 +12,14 @@ using namespace helio::planning;
 
 namespace {
 
-constexpr double kTopViewHeightPx = 620;
-constexpr double kMapFigureWidthPx = 1200;
 constexpr double kProfileHeightPx = 230;
-constexpr int kShadowGridCells = 120;     ///< Cells along the longer side of the map.
-constexpr int kRoofProfileSamples = 300;  ///< Samples along the path in the side view.
-constexpr double kMarkerPx = 9;
+constexpr int kShadowGridCells = 120;          ///< Cells along the longer side of the map.
+constexpr int kRoofProfileSamples = 300;       ///< Samples along the path in the side view.
 constexpr double kSkyAboveBandFraction = 0.1;  ///< Side view: room above the band's top.
 
-const plot::Colour kBuildingFill{0.55, 0.55, 0.58};
-const plot::Colour kBuildingEdge{0.3, 0.3, 0.33};
 const plot::Colour kShadowFill{0.2, 0.2, 0.4};
-const plot::Colour kStart{0, 0, 0};
-const plot::Colour kGoal{0, 0, 0};
 const plot::Colour kSunlit{0.902, 0.624, 0.0};
 const plot::Colour kShaded{0.15, 0.15, 0.3};
-const plot::Colour kGrey{0.5, 0.5, 0.5};
 const plot::Colour kRed{0.8, 0.1, 0.1};
 const plot::Colour kGreen{0.1, 0.55, 0.2};
 
@@ -82,8 +72,10 @@ void draw_paths(plot::Panel& panel, const std::vector<PlanResult>& results) {
     panel.polyline(ground_track(results[i]), {plot::palette(i), 2.2}, path_label(results[i]));
   for (const auto& r : results)
     if (!r.path.empty()) {
-      panel.markers({ground_track(r).front()}, plot::Marker::Circle, kStart, kMarkerPx, "start");
-      panel.markers({ground_track(r).back()}, plot::Marker::Square, kGoal, kMarkerPx, "goal");
+      panel.markers({ground_track(r).front()}, plot::Marker::Circle, plot::kBlack, plot::kMarkerPx,
+                    "start");
+      panel.markers({ground_track(r).back()}, plot::Marker::Square, plot::kBlack, plot::kMarkerPx,
+                    "goal");
     }
 }
 
@@ -118,54 +110,14 @@ std::vector<Eigen::Vector2d> roof_profile(const ScenarioWorld& world, const Plan
 
 }  // namespace
 
-plot::Range ground_range(const ScenarioWorld& world) {
-  const auto b = world.env->bounds();
-  return {b.min().x(), b.max().x(), b.min().y(), b.max().y()};
-}
-
-void draw_roofs(plot::Panel& panel, const mapping::CityMesh& m) {
-  std::vector<std::vector<Eigen::Vector2d>> rings;
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d& a = m.vertices[t[0]];
-    const Eigen::Vector3d& b = m.vertices[t[1]];
-    const Eigen::Vector3d& c = m.vertices[t[2]];
-    if (!mapping::is_roof_like(a, b, c)) continue;
-    const Eigen::Vector3d n = (b - a).cross(c - a);
-    // Counter-clockwise on the ground, so that the non-zero fill merges the triangles.
-    if (n.z() > 0)
-      rings.push_back({a.head<2>(), b.head<2>(), c.head<2>()});
-    else
-      rings.push_back({a.head<2>(), c.head<2>(), b.head<2>()});
-  }
-  if (!rings.empty())
-    panel.polygons(std::move(rings), kBuildingFill, 1.0, std::nullopt, "buildings");
-}
-
-void draw_buildings(plot::Panel& panel, const ScenarioWorld& world) {
-  if (world.prisms) {
-    std::vector<std::vector<Eigen::Vector2d>> rings;
-    for (const auto& p : world.prisms->prisms)
-      rings.push_back({{p.min().x(), p.min().y()},
-                       {p.max().x(), p.min().y()},
-                       {p.max().x(), p.max().y()},
-                       {p.min().x(), p.max().y()}});
-    if (!rings.empty())
-      panel.polygons(std::move(rings), kBuildingFill, 1.0, plot::Stroke{kBuildingEdge, 0.8},
-                     "buildings");
-  } else if (world.bundle) {
-    draw_roofs(panel, world.bundle->mesh);
-  }
-}
-
 plot::Figure top_view_plot(const ScenarioWorld& world, const std::vector<PlanResult>& results,
                            shadow::UtcTime departure, bool draw_shadows) {
-  plot::Figure fig(draw_shadows ? "Top view, shadow at departure" : "Top view", kMapFigureWidthPx);
-  auto& p = fig.add_panel("x east (m)", "y north (m)", kTopViewHeightPx);
-  p.set_range(ground_range(world));
-  p.set_equal_aspect(true);
+  plot::Figure fig(draw_shadows ? "Top view, shadow at departure" : "Top view",
+                   plot::kMapFigureWidthPx);
+  auto& p = plot::map_panel(fig, plot::ground_range(world));
   if (draw_shadows && !results.empty() && !results.front().path.empty())
     draw_shadow(p, world, results.front(), departure);
-  draw_buildings(p, world);
+  plot::draw_buildings(p, world);
   draw_paths(p, results);
   return fig;
 }
@@ -190,10 +142,10 @@ plot::Figure side_view_plot(const ScenarioWorld& world, const PlanResult& r,
   if (roof.empty()) zlow = b.min().z();
   p.set_range({0, total, zlow, ztop});
   if (!roof.empty())
-    p.polygons({roof}, kBuildingFill, 1.0, plot::Stroke{kBuildingEdge, 0.8},
+    p.polygons({roof}, plot::kBuildingFill, 1.0, plot::Stroke{plot::kBuildingEdge, 0.8},
                "roofs under the path");
-  p.hline(vehicle.z_min_m, {kGrey, 1, true}, "z_min");
-  p.hline(vehicle.z_max_m, {kGrey, 1, true}, "z_max");
+  p.hline(vehicle.z_min_m, {plot::kGrey, 1, true}, "z_min");
+  p.hline(vehicle.z_max_m, {plot::kGrey, 1, true}, "z_max");
   for (std::size_t i = 1; i < r.path.size(); ++i) {
     const bool lit = r.path[i - 1].sunlit && r.path[i].sunlit;
     p.polyline({{dist[i - 1], r.path[i - 1].position.z()}, {dist[i], r.path[i].position.z()}},
@@ -228,15 +180,12 @@ plot::Figure timeline_plot(const PlanResult& r, const VehicleParams& v) {
 
 plot::Figure compare_plot(const ScenarioWorld& world, const std::vector<PlanResult>& results,
                           const VehicleParams& v) {
-  plot::Figure fig("Planners compared: plan view, altitude and battery", kMapFigureWidthPx);
-  auto& top = fig.add_panel("x east (m)", "y north (m)", kTopViewHeightPx);
-  top.set_range(ground_range(world));
-  top.set_equal_aspect(true);
-  draw_buildings(top, world);
+  plot::Figure fig("Planners compared: plan view, altitude and battery", plot::kMapFigureWidthPx);
+  auto& top = plot::world_map_panel(fig, world);
   draw_paths(top, results);
   auto& alt = fig.add_panel("time since departure (s)", "altitude z (m, local)", kProfileHeightPx);
-  alt.hline(v.z_min_m, {kGrey, 1, true}, "z_min");
-  alt.hline(v.z_max_m, {kGrey, 1, true}, "z_max");
+  alt.hline(v.z_min_m, {plot::kGrey, 1, true}, "z_min");
+  alt.hline(v.z_max_m, {plot::kGrey, 1, true}, "z_max");
   for (std::size_t i = 0; i < results.size(); ++i) {
     std::vector<Eigen::Vector2d> z;
     for (const auto& w : results[i].path) z.emplace_back(w.time_s, w.position.z());

@@ -1,7 +1,9 @@
 #include "helio/app/plot.hpp"
 
+#include "helio/mapping/city_model.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
+#include "helio/planning/scenario.hpp"
 
 #include <cairo-svg.h>
 #include <cairo.h>
@@ -520,6 +522,57 @@ void Figure::write_png(const std::filesystem::path& file) const {
     if (cairo_surface_write_to_png(s.get(), tmp.c_str()) != CAIRO_STATUS_SUCCESS)
       throw InputError(file.string() + ": cannot write PNG");
   });
+}
+
+Range ground_range(const planning::ScenarioWorld& world) {
+  const auto b = world.env->bounds();
+  return {b.min().x(), b.max().x(), b.min().y(), b.max().y()};
+}
+
+Panel& map_panel(Figure& fig, const Range& ground, double height_px) {
+  Panel& p = fig.add_panel("x east (m)", "y north (m)", height_px);
+  p.set_range(ground);
+  p.set_equal_aspect(true);
+  return p;
+}
+
+void draw_roofs(Panel& panel, const mapping::CityMesh& m) {
+  std::vector<std::vector<Eigen::Vector2d>> rings;
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3d& a = m.vertices[t[0]];
+    const Eigen::Vector3d& b = m.vertices[t[1]];
+    const Eigen::Vector3d& c = m.vertices[t[2]];
+    if (!mapping::is_roof_like(a, b, c)) continue;
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    // Counter-clockwise on the ground, so that the non-zero fill merges the triangles.
+    if (n.z() > 0)
+      rings.push_back({a.head<2>(), b.head<2>(), c.head<2>()});
+    else
+      rings.push_back({a.head<2>(), c.head<2>(), b.head<2>()});
+  }
+  if (!rings.empty())
+    panel.polygons(std::move(rings), kBuildingFill, 1.0, std::nullopt, "buildings");
+}
+
+void draw_buildings(Panel& panel, const planning::ScenarioWorld& world) {
+  if (world.prisms) {
+    std::vector<std::vector<Eigen::Vector2d>> rings;
+    for (const auto& p : world.prisms->prisms)
+      rings.push_back({{p.min().x(), p.min().y()},
+                       {p.max().x(), p.min().y()},
+                       {p.max().x(), p.max().y()},
+                       {p.min().x(), p.max().y()}});
+    if (!rings.empty())
+      panel.polygons(std::move(rings), kBuildingFill, 1.0, Stroke{kBuildingEdge, 0.8}, "buildings");
+  } else if (world.bundle) {
+    draw_roofs(panel, world.bundle->mesh);
+  }
+}
+
+Panel& world_map_panel(Figure& fig, const planning::ScenarioWorld& world) {
+  Panel& p = map_panel(fig, ground_range(world));
+  draw_buildings(p, world);
+  return p;
 }
 
 }  // namespace helio::app::plot

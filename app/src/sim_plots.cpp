@@ -1,6 +1,6 @@
 #include "helio/app/sim_plots.hpp"
 
-#include "helio/app/plan_plots.hpp"
+#include "helio/mapping/units.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,20 +14,15 @@ using avoidance::SimStep;
 
 namespace {
 
-constexpr double kTopViewHeightPx = 620;
-constexpr double kMapFigureWidthPx = 1200;
 constexpr double kStripHeightPx = 150;
 constexpr double kNearestCapM = 60;  ///< The distance panels stop here: far is far.
 constexpr int kDiscSegments = 32;
-constexpr double kRadToDeg = 180 / std::numbers::pi;
 
 const plot::Colour kObstacle{0.8, 0.475, 0.655};
 const plot::Colour kPerceived{0.3, 0.3, 0.3};
 const plot::Colour kCollision{0.85, 0.0, 0.0};
 const plot::Colour kSwitchOn{0.35, 0.1, 0.55};
 const plot::Colour kSwitchOff{0.337, 0.706, 0.914};
-const plot::Colour kStart{0, 0, 0};
-const plot::Colour kGrey{0.5, 0.5, 0.5};
 
 std::vector<Eigen::Vector2d> disc(const Eigen::Vector2d& c, double r) {
   std::vector<Eigen::Vector2d> ring;
@@ -71,14 +66,6 @@ void draw_events(plot::Panel& p, const SimEvents& e) {
     p.markers(e.collisions, plot::Marker::Cross, kCollision, 13, "collision");
 }
 
-plot::Panel& map_panel(plot::Figure& fig, const planning::ScenarioWorld& world) {
-  auto& p = fig.add_panel("x east (m)", "y north (m)", kTopViewHeightPx);
-  p.set_range(ground_range(world));
-  p.set_equal_aspect(true);
-  draw_buildings(p, world);
-  return p;
-}
-
 std::vector<Eigen::Vector2d> series(const SimResult& r, double (*f)(const SimStep&)) {
   std::vector<Eigen::Vector2d> out;
   for (const auto& s : r.steps) out.emplace_back(s.t, f(s));
@@ -88,8 +75,8 @@ std::vector<Eigen::Vector2d> series(const SimResult& r, double (*f)(const SimSte
 double nearest_capped(const SimStep& s) { return std::min(s.nearest_m, kNearestCapM); }
 
 void nearest_levels(plot::Panel& p, const ControllerParams& c) {
-  p.hline(c.trigger_distance_m, {kGrey, 1, true}, "D");
-  p.hline(c.safety_distance_m, {kGrey, 1, true}, "safety");
+  p.hline(c.trigger_distance_m, {plot::kGrey, 1, true}, "D");
+  p.hline(c.safety_distance_m, {plot::kGrey, 1, true}, "safety");
   p.hline(0, {kCollision, 1, true}, "contact");
 }
 
@@ -114,14 +101,15 @@ SimEvents sim_events(const SimResult& r) {
 }
 
 plot::Figure sim_top_view_plot(const planning::ScenarioWorld& world, const SimResult& r) {
-  plot::Figure fig("Closed loop, top view - " + run_title(r), kMapFigureWidthPx);
-  auto& p = map_panel(fig, world);
+  plot::Figure fig("Closed loop, top view - " + run_title(r), plot::kMapFigureWidthPx);
+  auto& p = plot::world_map_panel(fig, world);
   draw_obstacles(p, r, true);
   // The plan is drawn over the flight, thinner and dashed, so both stay visible.
   p.polyline(flown(r), {plot::palette(0), 2.4}, "flown trajectory");
   if (!r.plan.empty()) p.polyline(r.plan, {plot::palette(1), 1.4, true}, "planned path");
   if (!r.steps.empty())
-    p.markers({{r.steps.front().x, r.steps.front().y}}, plot::Marker::Circle, kStart, 9, "start");
+    p.markers({{r.steps.front().x, r.steps.front().y}}, plot::Marker::Circle, plot::kBlack,
+              plot::kMarkerPx, "start");
   draw_events(p, sim_events(r));
   return fig;
 }
@@ -132,13 +120,13 @@ plot::Figure sim_timeline_plot(const SimResult& r, const ControllerParams& c) {
   const double t1 = r.steps.empty() ? 1.0 : std::max(1e-6, r.steps.back().t);
   double umax = 1, dmin = 0, dmax = c.trigger_distance_m;
   for (const auto& s : r.steps) {
-    umax = std::max(umax, std::abs(s.turn_rate) * kRadToDeg);
+    umax = std::max(umax, rad_to_deg(std::abs(s.turn_rate)));
     dmin = std::min(dmin, s.nearest_m);
     dmax = std::max(dmax, nearest_capped(s));
   }
   auto& u = fig.add_panel("time (s)", "turn rate u (deg/s)", kStripHeightPx);
   u.set_range({0, t1, -1.1 * umax, 1.1 * umax});
-  u.polyline(series(r, [](const SimStep& s) { return s.turn_rate * kRadToDeg; }),
+  u.polyline(series(r, [](const SimStep& s) { return rad_to_deg(s.turn_rate); }),
              {plot::palette(1), 1.2}, "turn rate u");
   auto& m = fig.add_panel("time (s)", "status (0 / 1)", kStripHeightPx);
   m.set_range({0, t1, -0.1, 1.15});
@@ -156,8 +144,8 @@ plot::Figure sim_timeline_plot(const SimResult& r, const ControllerParams& c) {
 
 plot::Figure sim_compare_plot(const planning::ScenarioWorld& world,
                               const std::vector<SimResult>& results, const ControllerParams& c) {
-  plot::Figure fig("Modes compared: plans (dashed) and flights (solid)", kMapFigureWidthPx);
-  auto& p = map_panel(fig, world);
+  plot::Figure fig("Modes compared: plans (dashed) and flights (solid)", plot::kMapFigureWidthPx);
+  auto& p = plot::world_map_panel(fig, world);
   if (!results.empty()) draw_obstacles(p, results.front(), false);
   SimEvents all;
   for (std::size_t i = 0; i < results.size(); ++i) {
@@ -178,7 +166,7 @@ plot::Figure sim_compare_plot(const planning::ScenarioWorld& world,
                  std::string(to_string(results[i].mode)) + " plan");
   if (!results.empty() && !results.front().steps.empty())
     p.markers({{results.front().steps.front().x, results.front().steps.front().y}},
-              plot::Marker::Circle, kStart, 9, "start");
+              plot::Marker::Circle, plot::kBlack, plot::kMarkerPx, "start");
   draw_events(p, all);
   auto& d = fig.add_panel("time (s)", "nearest surface (m)", 200);
   nearest_levels(d, c);

@@ -5,25 +5,12 @@
 #pragma once
 
 #include "helio/app/plot.hpp"
-#include "helio/mapping/city_model.hpp"
 #include "helio/planning/plan.hpp"
 #include "helio/planning/scenario.hpp"
 
 #include <vector>
 
 namespace helio::app {
-
-/// The world's horizontal bounds as a plot range (x east, y north, m).
-plot::Range ground_range(const planning::ScenarioWorld& world);
-
-/// Draws the buildings into a top-view panel, one legend entry "buildings": the prisms of a
-/// prism scene, else the city mesh's roof triangles (|n_z| > 0.2 |n|) projected to the ground
-/// and filled as one shape, so walls and roofs of a building merge into its footprint.
-void draw_buildings(plot::Panel& panel, const planning::ScenarioWorld& world);
-
-/// Draws a city mesh's roof triangles (|n_z| > 0.2 |n|) projected to the ground into a
-/// top-view panel, filled as one shape, legend entry "buildings".
-void draw_roofs(plot::Panel& panel, const mapping::CityMesh& mesh);
 
 /// Top view (x east right, y north up, equal scale): buildings, optionally the shadow at
 /// departure sampled on a grid at the first path's mean altitude, and every path in its own

@@ -14,6 +14,13 @@
 #include <string>
 #include <vector>
 
+namespace helio::mapping {
+struct CityMesh;
+}
+namespace helio::planning {
+struct ScenarioWorld;
+}
+
 namespace helio::app::plot {
 
 /// sRGB colour, each channel 0..1.
@@ -134,5 +141,35 @@ class Figure {
   double width_px_;
   std::deque<Panel> panels_;  ///< A deque: add_panel keeps earlier references valid.
 };
+
+// City maps: the top views of `helio plan`, `helio simulate` and `helio sunhours` share one
+// layout (x east right, y north up, one metre on x as long as on y), one building drawing and
+// one set of marker and reference-line colours.
+
+constexpr double kMapFigureWidthPx = 1200;  ///< A figure with a map: wider for the legend.
+constexpr double kMapHeightPx = 620;        ///< Largest frame height of a map panel.
+constexpr double kMarkerPx = 9;             ///< Start and goal markers.
+inline const Colour kBlack{0, 0, 0};        ///< Start and goal markers.
+inline const Colour kGrey{0.5, 0.5, 0.5};   ///< Reference lines (altitude band, distances).
+inline const Colour kBuildingFill{0.55, 0.55, 0.58};
+inline const Colour kBuildingEdge{0.3, 0.3, 0.33};
+
+/// The world's horizontal bounds as a plot range (x east, y north, m).
+Range ground_range(const planning::ScenarioWorld& world);
+
+/// Adds a map panel over `ground` ("x east (m)", "y north (m)", equal aspect).
+Panel& map_panel(Figure& fig, const Range& ground, double height_px = kMapHeightPx);
+
+/// Draws a city mesh's roof triangles (|n_z| > 0.2 |n|) projected to the ground into a
+/// top-view panel, filled as one shape, legend entry "buildings".
+void draw_roofs(Panel& panel, const mapping::CityMesh& mesh);
+
+/// Draws the buildings into a top-view panel, one legend entry "buildings": the prisms of a
+/// prism scene, else the city mesh's roof triangles (draw_roofs), so walls and roofs of a
+/// building merge into its footprint.
+void draw_buildings(Panel& panel, const planning::ScenarioWorld& world);
+
+/// A map panel of the world with its buildings drawn (the first layer of every top view).
+Panel& world_map_panel(Figure& fig, const planning::ScenarioWorld& world);
 
 }  // namespace helio::app::plot
