@@ -135,6 +135,22 @@ bool inside_edge(double ax, double ay, double bx, double by, double px, double p
   return dy < 0 || (dy == 0 && dx > 0);
 }
 
+/// Inclusive column index ranges of the grid.
+struct ColumnRange {
+  std::int64_t ix0, ix1, iy0, iy1;
+};
+
+/// The grid's columns whose cells meet the xy extent [mn, mx] (a triangle's box), clamped to
+/// the grid.
+ColumnRange columns_under(const DenseGrid& g, const Eigen::Vector3d& mn,
+                          const Eigen::Vector3d& mx) {
+  const double r = g.res;
+  return {std::max<std::int64_t>(0, key_of(mn.x(), r) - g.k0[0]),
+          std::min<std::int64_t>(g.n[0] - 1, key_of(mx.x(), r) - g.k0[0]),
+          std::max<std::int64_t>(0, key_of(mn.y(), r) - g.k0[1]),
+          std::min<std::int64_t>(g.n[1] - 1, key_of(mx.y(), r) - g.k0[1])};
+}
+
 /// Calls f(ix, iy, z) for every column whose centre lies in the triangle's xy projection
 /// (edges shared by two triangles count once), z being the triangle's height there.
 /// Vertical triangles cover no column.
@@ -147,15 +163,11 @@ void for_each_column_under(Eigen::Vector3d p0, Eigen::Vector3d p1, Eigen::Vector
     std::swap(p1, p2);
     area2 = -area2;
   }
-  const double r = g.res;
   const Eigen::Vector3d mn = p0.cwiseMin(p1).cwiseMin(p2), mx = p0.cwiseMax(p1).cwiseMax(p2);
-  const std::int64_t ix0 = std::max<std::int64_t>(0, key_of(mn.x(), r) - g.k0[0]);
-  const std::int64_t ix1 = std::min<std::int64_t>(g.n[0] - 1, key_of(mx.x(), r) - g.k0[0]);
-  const std::int64_t iy0 = std::max<std::int64_t>(0, key_of(mn.y(), r) - g.k0[1]);
-  const std::int64_t iy1 = std::min<std::int64_t>(g.n[1] - 1, key_of(mx.y(), r) - g.k0[1]);
-  for (std::int64_t iy = iy0; iy <= iy1; ++iy) {
+  const ColumnRange cols = columns_under(g, mn, mx);
+  for (std::int64_t iy = cols.iy0; iy <= cols.iy1; ++iy) {
     const double py = g.centre(1, iy);
-    for (std::int64_t ix = ix0; ix <= ix1; ++ix) {
+    for (std::int64_t ix = cols.ix0; ix <= cols.ix1; ++ix) {
       const double px = g.centre(0, ix);
       if (!inside_edge(p0.x(), p0.y(), p1.x(), p1.y(), px, py) ||
           !inside_edge(p1.x(), p1.y(), p2.x(), p2.y(), px, py) ||
@@ -244,13 +256,10 @@ void fill_surfaces(const std::vector<Building>& buildings, DenseGrid& g) {
       const Eigen::Vector3d& p1 = b.vertices[t[1]];
       const Eigen::Vector3d& p2 = b.vertices[t[2]];
       const Eigen::Vector3d mn = p0.cwiseMin(p1).cwiseMin(p2), mx = p0.cwiseMax(p1).cwiseMax(p2);
-      const std::int64_t ix0 = std::max<std::int64_t>(0, key_of(mn.x(), r) - g.k0[0]);
-      const std::int64_t ix1 = std::min<std::int64_t>(g.n[0] - 1, key_of(mx.x(), r) - g.k0[0]);
-      const std::int64_t iy0 = std::max<std::int64_t>(0, key_of(mn.y(), r) - g.k0[1]);
-      const std::int64_t iy1 = std::min<std::int64_t>(g.n[1] - 1, key_of(mx.y(), r) - g.k0[1]);
-      for (std::int64_t iy = iy0; iy <= iy1; ++iy) {
+      const ColumnRange cols = columns_under(g, mn, mx);
+      for (std::int64_t iy = cols.iy0; iy <= cols.iy1; ++iy) {
         const double y_lo = g.centre(1, iy) - 0.5 * r, y_hi = y_lo + r;
-        for (std::int64_t ix = ix0; ix <= ix1; ++ix) {
+        for (std::int64_t ix = cols.ix0; ix <= cols.ix1; ++ix) {
           const double x_lo = g.centre(0, ix) - 0.5 * r, x_hi = x_lo + r;
           poly.assign({p0, p1, p2});
           clip(poly, 0, x_lo, true);

@@ -2,6 +2,8 @@
 // taken from the raw file text, and hand-made files whose geometry is known exactly.
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
+#include "source_model_checks.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -9,15 +11,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <set>
 #include <sstream>
 #include <string>
 #include <string_view>
-
-#include <unistd.h>
 
 namespace helio::mapping::detail {
 // Defined in mapping/src/citygml_reader.cpp.
@@ -32,67 +30,17 @@ using helio::mapping::Building;
 using helio::mapping::ImportOptions;
 using helio::mapping::read_citygml;
 using helio::mapping::SourceModel;
+using namespace helio::mapping::test;  // expect_sane_meshes, root_ids, parts
+using helio::test::read_file;
+using helio::test::TempDir;
 
 const fs::path kCities = fs::path(HELIO_ASSETS_DIR) / "cities";
 const fs::path kData = fs::path(HELIO_TEST_DATA_DIR) / "citygml";
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 std::size_t count_occurrences(const std::string& text, const std::string& needle) {
   std::size_t n = 0;
   for (auto p = text.find(needle); p != std::string::npos; p = text.find(needle, p + 1)) ++n;
   return n;
-}
-
-// A fresh temporary directory per test, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("helio_citygml_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path write(const std::string& name, const std::string& content) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p, std::ios::binary) << content;
-    return p;
-  }
-
- private:
-  fs::path path_;
-};
-
-// Every building is a usable mesh: at least a tetrahedron's worth of triangles, all indices
-// valid, all coordinates finite.
-void expect_sane_meshes(const SourceModel& m) {
-  for (const Building& b : m.buildings) {
-    EXPECT_GE(b.triangles.size(), 4u) << b.id;
-    for (const auto& t : b.triangles) {
-      for (auto i : t) ASSERT_LT(i, b.vertices.size()) << b.id;
-    }
-    for (const auto& v : b.vertices) ASSERT_TRUE(v.allFinite()) << b.id;
-  }
-}
-
-// Buildings as the source counts them: an entry without parent, or the parent of a part.
-std::set<std::string> root_ids(const SourceModel& m) {
-  std::set<std::string> ids;
-  for (const Building& b : m.buildings) ids.insert(b.parent_id.empty() ? b.id : b.parent_id);
-  return ids;
-}
-
-std::size_t parts(const SourceModel& m) {
-  return static_cast<std::size_t>(
-      std::count_if(m.buildings.begin(), m.buildings.end(),
-                    [](const Building& b) { return !b.parent_id.empty(); }));
 }
 
 struct Box {
@@ -136,7 +84,7 @@ TEST(CityGmlReader, BerlinKreuzbergTile) {
   EXPECT_EQ(m.crs, "EPSG:25833");
   // PROVENANCE.md: 166 buildings; the file has 15 <bldg:BuildingPart> elements.
   EXPECT_EQ(root_ids(m).size(), 166u);
-  EXPECT_EQ(count_occurrences(slurp(file), "<bldg:BuildingPart "), 15u);
+  EXPECT_EQ(count_occurrences(read_file(file), "<bldg:BuildingPart "), 15u);
   EXPECT_EQ(parts(m), 15u);
   expect_sane_meshes(m);
 
@@ -203,7 +151,7 @@ TEST(CityGmlReader, SmallZurichCityGml1WithParts) {
   // srsName="CH1903" with coordinates like 683305 247425: the LV03 grid, EPSG:21781.
   EXPECT_EQ(m.crs, "EPSG:21781");
   EXPECT_EQ(root_ids(m).size(), 4u);
-  EXPECT_EQ(count_occurrences(slurp(file), "<bldg:BuildingPart "), 6u);
+  EXPECT_EQ(count_occurrences(read_file(file), "<bldg:BuildingPart "), 6u);
   EXPECT_EQ(parts(m), 6u);
   expect_sane_meshes(m);
   EXPECT_FALSE(m.warnings.empty());  // libcitygml's external-reference messages
@@ -289,7 +237,7 @@ TEST(CityGmlReader, MissingFile) {
 
 TEST(CityGmlReader, TruncatedFile) {
   TempDir dir;
-  const std::string text = slurp(kCities / "berlin" / "kreuzberg_3910_5817.gml");
+  const std::string text = read_file(kCities / "berlin" / "kreuzberg_3910_5817.gml");
   const fs::path p = dir.write("half.gml", text.substr(0, text.size() / 2));
   // The first half ends inside the document, so the error is at or just after its last line.
   const std::size_t lines = count_occurrences(text.substr(0, text.size() / 2), "\n");

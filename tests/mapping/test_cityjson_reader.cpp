@@ -2,6 +2,8 @@
 // PROVENANCE.md, and small hand-made files whose vertex positions are worked out by hand.
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
+#include "source_model_checks.hpp"
+#include "support/files.hpp"
 
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
@@ -10,14 +12,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <map>
 #include <set>
 #include <string>
-
-#include <unistd.h>
 
 namespace {
 
@@ -27,37 +25,13 @@ using helio::mapping::Building;
 using helio::mapping::ImportOptions;
 using helio::mapping::read_cityjson;
 using helio::mapping::SourceModel;
+using namespace helio::mapping::test;  // expect_sane_meshes, root_ids, parts
+using helio::test::read_file;
+using helio::test::TempDir;
 using nlohmann::json;
 
 const fs::path kCities = fs::path(HELIO_ASSETS_DIR) / "cities";
 const fs::path kData = fs::path(HELIO_TEST_DATA_DIR) / "cityjson";
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("helio_cityjson_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path write(const std::string& name, const std::string& content) const {
-    const fs::path p = path_ / name;
-    std::ofstream(p, std::ios::binary) << content;
-    return p;
-  }
-
- private:
-  fs::path path_;
-};
 
 // Counts CityObjects by type, straight from the JSON.
 std::map<std::string, std::size_t> count_types(const json& j) {
@@ -66,29 +40,7 @@ std::map<std::string, std::size_t> count_types(const json& j) {
   return n;
 }
 std::map<std::string, std::size_t> count_types(const fs::path& p) {
-  return count_types(json::parse(slurp(p)));
-}
-
-void expect_sane_meshes(const SourceModel& m) {
-  for (const Building& b : m.buildings) {
-    EXPECT_GE(b.triangles.size(), 4u) << b.id;
-    for (const auto& t : b.triangles) {
-      for (auto i : t) ASSERT_LT(i, b.vertices.size()) << b.id;
-    }
-    for (const auto& v : b.vertices) ASSERT_TRUE(v.allFinite()) << b.id;
-  }
-}
-
-std::set<std::string> root_ids(const SourceModel& m) {
-  std::set<std::string> ids;
-  for (const Building& b : m.buildings) ids.insert(b.parent_id.empty() ? b.id : b.parent_id);
-  return ids;
-}
-
-std::size_t parts(const SourceModel& m) {
-  return static_cast<std::size_t>(
-      std::count_if(m.buildings.begin(), m.buildings.end(),
-                    [](const Building& b) { return !b.parent_id.empty(); }));
+  return count_types(json::parse(read_file(p)));
 }
 
 struct Box {
@@ -111,7 +63,7 @@ Box bounds(const SourceModel& m) {
 
 // Inside the file's own metadata.geographicalExtent [minx, miny, minz, maxx, maxy, maxz].
 void expect_inside_extent(const SourceModel& m, const fs::path& file) {
-  const json e = json::parse(slurp(file))["metadata"]["geographicalExtent"];
+  const json e = json::parse(read_file(file))["metadata"]["geographicalExtent"];
   const Box box = bounds(m);
   const double tol = 1e-3;
   EXPECT_GE(box.lo.x(), e[0].get<double>() - tol);
@@ -170,7 +122,7 @@ TEST(CityJsonReader, ZurichBuildingsAndParts) {
 
 TEST(CityJsonReader, DelftOnlyBuildings) {
   const fs::path file = kCities / "delft" / "delft.city.json";
-  const json j = json::parse(slurp(file));
+  const json j = json::parse(read_file(file));
   const auto types = count_types(j);
   ASSERT_EQ(types.at("Building"), 160u);
   const SourceModel m = read_cityjson(file, {});
@@ -208,7 +160,7 @@ TEST(CityJsonReader, DenHaagPartsUnderTheirBuildings) {
   // PROVENANCE.md: 4 Building + 8 BuildingPart.
   EXPECT_EQ(root_ids(m).size(), 4u);
   EXPECT_EQ(parts(m), 8u);
-  const json j = json::parse(slurp(file));
+  const json j = json::parse(read_file(file));
   for (const Building& b : m.buildings) {
     const json& o = j["CityObjects"][b.id];
     if (o["type"] == "BuildingPart") {
@@ -337,7 +289,7 @@ TEST(CityJsonReader, EmptyFile) {
 
 TEST(CityJsonReader, TruncatedFile) {
   TempDir dir;
-  const std::string text = slurp(kCities / "zurich" / "zurich_subset_lod2.city.json");
+  const std::string text = read_file(kCities / "zurich" / "zurich_subset_lod2.city.json");
   const std::string half = text.substr(0, text.size() / 2);
   const fs::path p = dir.write("half.city.json", half);
   const std::string what = input_error([&] { read_cityjson(p, {}); }, p.string());
