@@ -2,6 +2,7 @@
 // independent Dijkstra.
 #include "helio/planning/astar.hpp"
 #include "helio/planning/lattice.hpp"
+#include "planning/dijkstra.hpp"
 #include "planning/grid_env.hpp"
 
 #include <gtest/gtest.h>
@@ -39,17 +40,8 @@ bool allowed(const GridEnv& env, int nx, int ny, int nz, int i, int j, int k, in
 
 /// Textbook Dijkstra on the same rule, written independently of the library.
 double dijkstra(const GridEnv& env, int nx, int ny, int nz, int s, int g, double r) {
-  const int n = nx * ny * nz;
-  std::vector<double> d(n, INFINITY);
-  using E = std::pair<double, int>;
-  std::priority_queue<E, std::vector<E>, std::greater<>> q;
-  d[s] = 0;
-  q.emplace(0, s);
-  while (!q.empty()) {
-    auto [du, u] = q.top();
-    q.pop();
-    if (du > d[u]) continue;
-    if (u == g) return du;
+  const auto edges = [&](std::size_t node, const auto& relax) {
+    const int u = static_cast<int>(node);
     const int i = u % nx, j = (u / nx) % ny, k = u / (nx * ny);
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
@@ -57,14 +49,11 @@ double dijkstra(const GridEnv& env, int nx, int ny, int nz, int s, int g, double
           if (!dx && !dy && !dz) continue;
           if (!allowed(env, nx, ny, nz, i, j, k, dx, dy, dz)) continue;
           const int v = ((k + dz) * ny + (j + dy)) * nx + (i + dx);
-          const double w = r * std::sqrt(double(dx * dx + dy * dy + dz * dz));
-          if (du + w < d[v]) {
-            d[v] = du + w;
-            q.emplace(d[v], v);
-          }
+          relax(static_cast<std::size_t>(v), r * std::sqrt(double(dx * dx + dy * dy + dz * dz)));
         }
-  }
-  return INFINITY;
+  };
+  return helio::planning::test::dijkstra(std::size_t(nx * ny * nz), std::size_t(s),
+                                         edges)[std::size_t(g)];
 }
 
 // Exact test whether the segment between integer points a and b touches the closed unit cube

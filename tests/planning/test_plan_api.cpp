@@ -5,7 +5,9 @@
 #include "helio/planning/plan.hpp"
 #include "helio/planning/prism_scene.hpp"
 #include "helio/planning/privacy.hpp"
+#include "planning/dijkstra.hpp"
 #include "planning/grid_env.hpp"
+#include "planning/wall_scene.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -17,20 +19,7 @@ using namespace helio::planning;
 
 namespace {
 
-PrismSceneConfig wall_scene(bool gap) {
-  // 100 x 60 x 60 m; a wall across y at x in [45, 55], up to z = 60 (full height), with an
-  // optional 20 m gap at y in [20, 40].
-  PrismSceneConfig c;
-  c.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(100, 60, 60));
-  if (gap) {
-    c.prisms.emplace_back(Eigen::Vector3d(45, 0, 0), Eigen::Vector3d(55, 20, 60));
-    c.prisms.emplace_back(Eigen::Vector3d(45, 40, 0), Eigen::Vector3d(55, 60, 60));
-  } else {
-    c.prisms.emplace_back(Eigen::Vector3d(45, 0, 0), Eigen::Vector3d(55, 60, 60));
-  }
-  c.sun_direction = Eigen::Vector3d(0, 0, 1);
-  return c;
-}
+using helio::planning::test::wall_scene;
 
 PlanRequest basic_request() {
   PlanRequest r;
@@ -204,29 +193,19 @@ TEST(Privacy, DynamicProgramMatchesDijkstra) {
     vp.descent_rate_mps = 1;
     const auto dp = privacy_dp(lat, pm, vp, s, g, lat.size());
     // Dijkstra on edge cost tau/2 (F(u) + F(v)).
-    std::vector<double> d(lat.size(), INFINITY);
-    using E = std::pair<double, std::uint32_t>;
-    std::priority_queue<E, std::vector<E>, std::greater<>> q;
-    if (lat.free(s) && lat.free(g)) {
-      d[s] = 0;
-      q.emplace(0, s);
-    }
-    while (!q.empty()) {
-      auto [du, u] = q.top();
-      q.pop();
-      if (du > d[u]) continue;
+    const auto edges = [&](std::size_t node, const auto& relax) {
+      const auto u = static_cast<std::uint32_t>(node);
       for (int m = 0; m < 26; ++m) {
         if (!((lat.move_mask(u) >> m) & 1u)) continue;
         const auto& mv = lattice_moves()[m];
         const auto v = static_cast<std::uint32_t>(std::int64_t(u) + lat.offset(m));
         const double tau = 2.0 * std::hypot(mv.dx, mv.dy) / 2.0 + (mv.dz != 0 ? 2.0 / 1.0 : 0.0);
-        const double w = 0.5 * tau * (pm.rate(lat.position(u)) + pm.rate(lat.position(v)));
-        if (du + w < d[v]) {
-          d[v] = du + w;
-          q.emplace(d[v], v);
-        }
+        relax(v, 0.5 * tau * (pm.rate(lat.position(u)) + pm.rate(lat.position(v))));
       }
-    }
+    };
+    const std::vector<double> d = lat.free(s) && lat.free(g)
+                                      ? helio::planning::test::dijkstra(lat.size(), s, edges)
+                                      : std::vector<double>(lat.size(), INFINITY);
     ASSERT_EQ(dp.found, std::isfinite(d[g])) << trial;
     if (dp.found) {
       ASSERT_NEAR(dp.cost, d[g], 1e-9 * std::max(1.0, d[g])) << trial;

@@ -7,6 +7,7 @@
 #include "helio/planning/planner_registry.hpp"
 #include "helio/planning/prism_scene.hpp"
 #include "helio/planning/scenario.hpp"
+#include "planning/wall_scene.hpp"
 
 #include <gtest/gtest.h>
 
@@ -24,21 +25,7 @@ constexpr double kResolutionM = 5;
 constexpr double kSampleStepM = 0.05;  // collision sampling along segments
 constexpr double kRelTol = 1e-9;
 
-/// 100 x 60 x 60 m, a 10 m wall at x in [45, 55] up to the top, with a gap at y in [20, 40]
-/// when `gap`. Walls lie on lattice cell faces and are thicker than a cell. Sun overhead:
-/// every free point is lit (the prisms reach the top of the map).
-PrismSceneConfig scene(bool gap) {
-  PrismSceneConfig c;
-  c.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(100, 60, 60));
-  if (gap) {
-    c.prisms.emplace_back(Eigen::Vector3d(45, 0, 0), Eigen::Vector3d(55, 20, 60));
-    c.prisms.emplace_back(Eigen::Vector3d(45, 40, 0), Eigen::Vector3d(55, 60, 60));
-  } else {
-    c.prisms.emplace_back(Eigen::Vector3d(45, 0, 0), Eigen::Vector3d(55, 60, 60));
-  }
-  c.sun_direction = Eigen::Vector3d(0, 0, 1);
-  return c;
-}
+PrismSceneConfig scene(bool gap) { return helio::planning::test::wall_scene(gap); }
 
 PlanRequest request(const PlannerInfo& p) {
   PlanRequest r;

@@ -32,6 +32,21 @@ void add_box(mapping::CityMesh& mesh, const Vector3d& lo, const Vector3d& hi,
 }
 
 /// Sun direction from azimuth (from north, eastward) and elevation, degrees.
+/// `n` random boxes on the ground in an 80 m square (2 to 17 m wide, 3 to 43 m high), added
+/// to `mesh` as buildings 0 .. n-1; their corners (lo, hi).
+std::vector<std::pair<Vector3d, Vector3d>> random_boxes(std::mt19937_64& rng, int n,
+                                                        mapping::CityMesh& mesh) {
+  std::uniform_real_distribution<double> U(0, 1);
+  std::vector<std::pair<Vector3d, Vector3d>> boxes;
+  for (int b = 0; b < n; ++b) {
+    const Vector3d lo(U(rng) * 80, U(rng) * 80, 0);
+    const Vector3d hi = lo + Vector3d(2 + U(rng) * 15, 2 + U(rng) * 15, 3 + U(rng) * 40);
+    boxes.emplace_back(lo, hi);
+    add_box(mesh, lo, hi, static_cast<std::uint32_t>(b));
+  }
+  return boxes;
+}
+
 Vector3d sun_dir(double az_deg, double el_deg) {
   const double az = deg_to_rad(az_deg), el = deg_to_rad(el_deg);
   return {std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el)};
@@ -126,13 +141,7 @@ TEST(ExactShadow, AgreesWithSlabTestOnRandomBoxes) {
   std::uniform_real_distribution<double> U(0, 1);
   for (int scene = 0; scene < 5; ++scene) {
     mapping::CityMesh mesh;
-    std::vector<std::pair<Vector3d, Vector3d>> boxes;
-    for (int b = 0; b < 8; ++b) {
-      const Vector3d lo(U(rng) * 80, U(rng) * 80, 0);
-      const Vector3d hi = lo + Vector3d(2 + U(rng) * 15, 2 + U(rng) * 15, 3 + U(rng) * 40);
-      boxes.emplace_back(lo, hi);
-      add_box(mesh, lo, hi, static_cast<std::uint32_t>(b));
-    }
+    const auto boxes = random_boxes(rng, 8, mesh);
     const ExactShadow exact(mesh);
     const Vector3d s = sun_dir(U(rng) * 360, 5 + U(rng) * 80);
     std::vector<Vector3d> pts;
@@ -178,13 +187,7 @@ TEST(ExactShadow, FirstHitIsTheNearestSlabEntry) {
   std::mt19937_64 rng(777);
   std::uniform_real_distribution<double> U(0, 1);
   mapping::CityMesh mesh;
-  std::vector<std::pair<Vector3d, Vector3d>> boxes;
-  for (int b = 0; b < 10; ++b) {
-    const Vector3d lo(U(rng) * 80, U(rng) * 80, 0);
-    const Vector3d hi = lo + Vector3d(2 + U(rng) * 15, 2 + U(rng) * 15, 3 + U(rng) * 40);
-    boxes.emplace_back(lo, hi);
-    add_box(mesh, lo, hi, static_cast<std::uint32_t>(b));
-  }
+  const auto boxes = random_boxes(rng, 10, mesh);
   const ExactShadow exact(mesh);
   int hits = 0, checked = 0;
   for (int i = 0; i < 3000; ++i) {
