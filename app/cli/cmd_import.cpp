@@ -3,6 +3,7 @@
 #include "number_list.hpp"
 
 #include "helio/mapping/bundle.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
 
@@ -20,6 +21,38 @@ mapping::GeoPoint parse_origin(const std::string& text) {
   return {v[0], v[1], v.size() == 3 ? v[2] : 0.0};
 }
 
+/// `helio import --tile-size`: a city of tiles, rebuilding only tiles whose inputs changed.
+template <class Args>
+int import_city_of_tiles(const Args& args) {
+  if (!args.terrain.empty() || !args.origin.empty()) {
+    throw InputError("--terrain and --origin are not supported with --tile-size yet");
+  }
+  mapping::CityImportRequest req;
+  for (const auto& s : args.sources) req.sources.emplace_back(s);
+  req.tile_size_m = args.tile_size;
+  req.options.crs_override = args.crs;
+  if (args.lod >= 0) req.options.lod = args.lod;
+  req.options.default_height_m = args.default_height;
+  req.options.storey_height_m = args.storey_height;
+  req.voxelize.resolution_m = args.resolution;
+  req.voxelize.air_above_m = args.air_above;
+  req.voxelize.margin_m = args.margin;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto result = mapping::import_tiled_city(req, args.out);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& m = result.manifest;
+  std::size_t buildings = 0;
+  for (const auto& t : m.tiles) buildings += t.buildings;
+  std::cout << "city " << args.out << "\n"
+            << "  crs        " << m.crs << "\n"
+            << "  tiles      " << m.tiles.size() << " of " << m.tile_size_m << " m, rebuilt "
+            << result.tiles_rebuilt << "\n"
+            << "  buildings  " << buildings << "\n"
+            << "  sources    " << m.sources.size() << "\n"
+            << "  time       " << s << " s\n";
+  return 0;
+}
+
 const RegisterCommand kImport([](CLI::App& app) {
   auto* cmd =
       app.add_subcommand("import", "Import city models into a city bundle (mesh + OctoMap)");
@@ -29,6 +62,7 @@ const RegisterCommand kImport([](CLI::App& app) {
     double resolution = 1.0, default_height = 10.0, storey_height = 3.0, air_above = 50.0,
            margin = 20.0;
     int lod = -1;
+    double tile_size = 0;  // 0: one bundle; else a city of tiles (docs/city.md)
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("sources", args->sources, "City files: " + mapping::supported_formats_text())
@@ -55,7 +89,11 @@ const RegisterCommand kImport([](CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--margin", args->margin, "Free air mapped around the footprint, metres")
       ->capture_default_str();
+  cmd->add_option("--tile-size", args->tile_size,
+                  "Write a city of square tiles this many metres wide (sources may then also be "
+                  "directories or .list files); see docs/city.md");
   return [args]() {
+    if (args->tile_size > 0) return import_city_of_tiles(*args);
     mapping::ImportRequest req;
     for (const auto& s : args->sources) req.sources.emplace_back(s);
     req.options.crs_override = args->crs;

@@ -2,6 +2,7 @@
 #include "command_registry.hpp"
 
 #include "helio/mapping/bundle.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/shadow/atlas.hpp"
 
 #include <nlohmann/json.hpp>
@@ -43,8 +44,24 @@ void print_atlas(const nlohmann::json& a) {
   }
 }
 
+void print_city(const mapping::CityManifest& m) {
+  std::cout << "city of " << m.tiles.size() << " tiles of " << m.tile_size_m << " m (format "
+            << m.format_version << ")\n"
+            << "  crs        " << m.crs << "\n"
+            << "  resolution " << m.resolution_m << " m\n";
+  for (const auto& s : m.sources) {
+    std::cout << "  source     " << s.path << " [" << s.format << "] sha256 " << s.sha256 << "\n";
+  }
+  for (const auto& t : m.tiles) {
+    std::cout << "  tile       " << t.id << "  [" << t.bounds.min().transpose() << "] .. ["
+              << t.bounds.max().transpose() << "]  " << t.buildings << " buildings, "
+              << t.neighbour_meshes << " neighbour meshes  " << t.file << "\n";
+  }
+}
+
 const RegisterCommand kInfo([](CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "Describe a city bundle or a shadow atlas");
+  auto* cmd =
+      app.add_subcommand("info", "Describe a city bundle, a city of tiles or a shadow atlas");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   cmd->add_option("path", *path, "City bundle directory or atlas file")->required();
@@ -57,6 +74,15 @@ const RegisterCommand kInfo([](CLI::App& app) {
         std::cout << a.dump(2) << "\n";
       } else {
         print_atlas(a);
+      }
+      return 0;
+    }
+    if (mapping::is_city(*path)) {
+      const auto c = mapping::load_city_manifest(*path);
+      if (*json) {
+        std::cout << mapping::city_manifest_to_json(c).dump(2) << "\n";
+      } else {
+        print_city(c);
       }
       return 0;
     }

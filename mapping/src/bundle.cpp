@@ -58,7 +58,7 @@ nlohmann::json metadata_to_json(const BundleMetadata& m) {
   for (const auto& s : m.sources) {
     sources.push_back({{"path", s.path}, {"sha256", s.sha256}, {"format", s.format}});
   }
-  return {
+  nlohmann::json j = {
       {"format_version", m.format_version},
       {"bundle_id", m.bundle_id},
       {"sources", sources},
@@ -77,6 +77,8 @@ nlohmann::json metadata_to_json(const BundleMetadata& m) {
         {"open_buildings", m.validation.open_buildings}}},
       {"warnings", m.warnings},
   };
+  if (!m.neighbour_buildings.empty()) j["neighbour_buildings"] = m.neighbour_buildings;
+  return j;
 }
 
 BundleMetadata metadata_from_json(const nlohmann::json& j) {
@@ -104,17 +106,11 @@ BundleMetadata metadata_from_json(const nlohmann::json& j) {
   m.validation.duplicate_triangles_dropped = v.at("duplicate_triangles_dropped");
   m.validation.open_buildings = v.at("open_buildings").get<std::vector<std::string>>();
   m.warnings = j.value("warnings", std::vector<std::string>{});
+  m.neighbour_buildings = j.value("neighbour_buildings", std::vector<std::string>{});
   return m;
 }
 
 namespace {
-
-/// One source file as read, with the CRS it is interpreted in.
-struct LoadedSource {
-  SourceModel model;
-  std::string crs;
-  std::string file;
-};
 
 /// The CRS a model is read in: the user's override, else the file's; CrsError when neither.
 std::string source_crs(const SourceModel& model, const ImportOptions& options,
@@ -127,18 +123,12 @@ std::string source_crs(const SourceModel& model, const ImportOptions& options,
   return crs;
 }
 
-/// Reads every source, recording its digest, format and warnings in the metadata.
-std::vector<LoadedSource> read_sources(const ImportRequest& request, BundleMetadata& metadata) {
-  std::vector<LoadedSource> loaded;
-  for (const auto& path : request.sources) {
-    progress("reading " + path.string());
-    LoadedSource l{read_city_file(path, request.options), "", path.string()};
-    l.crs = source_crs(l.model, request.options, l.file, "file");
-    metadata.sources.push_back({l.file, sha256_file(path), l.model.format});
+/// Records every source's digest, format and warnings in the metadata.
+void record_sources(const std::vector<LoadedSource>& loaded, BundleMetadata& metadata) {
+  for (const auto& l : loaded) {
+    metadata.sources.push_back(l.info);
     for (const auto& w : l.model.warnings) metadata.warnings.push_back(w);
-    loaded.push_back(std::move(l));
   }
-  return loaded;
 }
 
 /// The bounding box of a source's vertices, in its own coordinates.
@@ -185,7 +175,7 @@ void georeference_sources(std::vector<LoadedSource>& loaded, const GeoPoint& ori
         v = common.geographic_to_local(g.to_geographic(v));
         if (!v.allFinite() || v.head<2>().norm() > kMaxDistanceFromOriginM) {
           std::ostringstream os;
-          os << l.file << ": building '" << b.id
+          os << l.info.path << ": building '" << b.id
              << "' lies more than 1000 km from the origin in the " << l.crs
              << " interpretation; is the CRS right?";
           throw CrsError(os.str());
@@ -244,11 +234,27 @@ std::string bundle_id(const BundleMetadata& m, const VoxelizeOptions& vo,
 
 }  // namespace
 
+LoadedSource read_source(const std::filesystem::path& path, const ImportOptions& options) {
+  progress("reading " + path.string());
+  LoadedSource l{read_city_file(path, options), "", {path.string(), sha256_file(path), ""}};
+  l.crs = source_crs(l.model, options, l.info.path, "file");
+  l.info.format = l.model.format;
+  return l;
+}
+
 CityBundle import_city(const ImportRequest& request) {
   if (request.sources.empty()) throw InputError("no source files given");
+  std::vector<LoadedSource> loaded;
+  for (const auto& path : request.sources) loaded.push_back(read_source(path, request.options));
+  return import_sources(std::move(loaded), request);
+}
+
+CityBundle import_sources(std::vector<LoadedSource> loaded, const ImportRequest& request) {
+  if (loaded.empty()) throw InputError("no source files given");
   CityBundle bundle;
-  std::vector<LoadedSource> loaded = read_sources(request, bundle.metadata);
-  const GeoPoint origin = common_origin(loaded, request.options);
+  record_sources(loaded, bundle.metadata);
+  const GeoPoint origin =
+      request.frame_origin ? *request.frame_origin : common_origin(loaded, request.options);
   progress("georeferencing to the local frame");
   georeference_sources(loaded, origin, request.options, bundle.buildings);
   bundle.metadata.crs = loaded.front().crs;

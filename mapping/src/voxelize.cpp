@@ -82,6 +82,10 @@ DenseGrid make_grid(const std::vector<Building>& buildings, const VoxelizeOption
       bmax = bmax.cwiseMax(v);
     }
   if (!bmin.allFinite()) throw InputError("no building vertices to voxelise");
+  if (!o.cover_xy.isEmpty()) {
+    bmin.head<2>() = bmin.head<2>().cwiseMin(o.cover_xy.min());
+    bmax.head<2>() = bmax.head<2>().cwiseMax(o.cover_xy.max());
+  }
   double ground_lo = o.ground_z_m, ground_hi = o.ground_z_m;
   for (const auto& t : o.terrain)
     for (const auto& v : t.vertices) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <proj.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -144,6 +145,33 @@ TEST_F(CityGeodesy, GeometryMovesExactlyBetweenTheFramesOfTwoFarTiles) {
   // Distances are kept exactly: a building moved whole is the same building.
   const Eigen::Vector3d p(10, 20, 30), q(-40, 5, 90);
   EXPECT_NEAR(((ab * p) - (ab * q)).norm(), (p - q).norm(), 1e-9);
+}
+
+TEST_F(CityGeodesy, InsideA500mTileTheTangentPlaneAloneStaysWithinTheRequirement) {
+  // docs/city.md: a tile's own frame read as "z is height, (0, 0, 1) is up" errs by at most
+  // 0.01 m and 0.0032 degrees at the corners of a 500 m tile, and by 0.04 m and 0.0064 degrees
+  // (more than the 0.005 asked) at those of a 1 km tile. ERFA gives the truth.
+  const GeoPoint centre = corners_[3];
+  const ErfaFrame truth(centre);
+  for (const double half : {250.0, 500.0}) {
+    double worst_h = 0, worst_up = 0;
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0}) {
+        const Eigen::Vector3d p(sx * half, sy * half, 0.0);
+        const GeoPoint g = erfa_geodetic(truth.to_ecef(p));
+        worst_h = std::max(worst_h, std::abs(g.h_m - (centre.h_m + p.z())));
+        worst_up = std::max(worst_up, angle_deg(Eigen::Vector3d::UnitZ(),
+                                                truth.direction_from_ecef(ellipsoid_normal(g))));
+      }
+    if (half == 250.0) {
+      EXPECT_LT(worst_h, 0.01);
+      EXPECT_LT(worst_up, 0.0032);
+    } else {
+      EXPECT_LT(worst_h, 0.04);
+      EXPECT_GT(worst_up, kVerticalToleranceDeg);
+      EXPECT_LT(worst_up, 0.0064);
+    }
+  }
 }
 
 TEST(LocalFrame, RefusesAnOriginThatIsNoGeodeticPoint) {

@@ -14,6 +14,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,9 @@ struct BundleMetadata {
   double resolution_m = 1.0;
   ValidationReport validation;
   std::vector<std::string> warnings;
+  /// A city's tile only: ids of the meshes that belong to another tile and are here because
+  /// they reach into this one (docs/city.md, "The border rule"); written only when not empty.
+  std::vector<std::string> neighbour_buildings;
 };
 
 /// An imported city in memory.
@@ -57,7 +61,25 @@ struct ImportRequest {
   ImportOptions options;
   VoxelizeOptions voxelize;
   std::filesystem::path terrain;  ///< Optional terrain mesh; empty: flat ground at lowest base.
+  /// Origin of the local frame; unset: the centre of the sources' geographic extent at the
+  /// height of their lowest vertex. A city's tiles set it to the tile's centre.
+  std::optional<GeoPoint> frame_origin;
 };
+
+/// One source file as read: its model, the CRS it is read in, and its record (path, digest).
+struct LoadedSource {
+  SourceModel model;
+  std::string crs;
+  SourceFileInfo info;
+};
+
+/// Reads one source as import_city does: reader chosen by content, CRS from the options'
+/// override or the file (CrsError when neither), coordinates checked (RangeError).
+LoadedSource read_source(const std::filesystem::path& path, const ImportOptions& options);
+
+/// import_city on sources already read (a city's tiles import subsets of them); the
+/// request's sources and options.crs_override are not read again.
+CityBundle import_sources(std::vector<LoadedSource> sources, const ImportRequest& request);
 
 /// Reads, validates, georeferences and voxelises the sources into a bundle in memory.
 CityBundle import_city(const ImportRequest& request);

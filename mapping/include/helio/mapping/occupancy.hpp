@@ -46,6 +46,9 @@ struct VoxelizeOptions {
   /// Optional terrain surface (local ENU): where it covers a column, the column is occupied
   /// up to the terrain's highest surface over the column centre instead of ground_z_m.
   std::vector<Building> terrain;
+  /// Optional horizontal box (local metres) the mapped volume covers as well as the
+  /// buildings' box (a city's tile covers its whole square); empty by default.
+  Eigen::AlignedBox2d cover_xy;
 };
 
 /// Solid voxelisation: a cell is occupied when its centre is inside a building (column

@@ -1,0 +1,413 @@
+// A city of tiles: sources read whole, buildings assigned to grid squares by the centre of
+// their footprint's box, each tile imported as a bundle in its own frame with the buildings
+// of neighbours that reach in.
+#include "helio/mapping/city.hpp"
+
+#include "helio/mapping/errors.hpp"
+#include "helio/mapping/files.hpp"
+#include "helio/mapping/georeference.hpp"
+
+#include <proj.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace helio::mapping {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr const char* kTilesDir = "tiles";
+/// How far beyond its box a building is taken to reach, in voxels: a cell whose centre lies in
+/// a neighbour square is occupied by a surface at most half a cell diagonal (0.87 cells)
+/// away, so two cells include every building that can occupy a cell of the square.
+constexpr double kReachCells = 2.0;
+
+bool is_list_file(const fs::path& p) { return p.extension() == ".list" || p.extension() == ".txt"; }
+
+std::vector<fs::path> read_list(const fs::path& list) {
+  std::ifstream in(list);
+  if (!in) throw InputError(list.string() + ": cannot open source list");
+  std::vector<fs::path> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    line.erase(line.find_last_not_of(" \t\r") + 1);
+    line.erase(0, line.find_first_not_of(" \t"));
+    if (line.empty() || line.front() == '#') continue;
+    const fs::path p(line);
+    out.push_back(p.is_absolute() ? p : list.parent_path() / p);
+  }
+  if (out.empty()) throw InputError(list.string() + ": the source list names no files");
+  return out;
+}
+
+/// True when PROJ knows `crs` as a projected CRS (or a compound one with a projected part).
+bool is_projected(const std::string& crs) {
+  PJ_CONTEXT* ctx = proj_context_create();
+  proj_log_level(ctx, PJ_LOG_NONE);
+  PJ* p = proj_create(ctx, crs.c_str());
+  bool projected = false;
+  if (p) {
+    PJ* h = proj_get_type(p) == PJ_TYPE_COMPOUND_CRS ? proj_crs_get_sub_crs(ctx, p, 0) : p;
+    projected = h && proj_get_type(h) == PJ_TYPE_PROJECTED_CRS;
+    if (h && h != p) proj_destroy(h);
+    proj_destroy(p);
+  }
+  proj_context_destroy(ctx);
+  return projected;
+}
+
+/// One building with its parts: the meshes (source, index) and their horizontal box (CRS).
+struct Unit {
+  std::string id;
+  std::vector<std::pair<std::size_t, std::size_t>> meshes;
+  Eigen::AlignedBox2d box;
+};
+
+std::vector<Unit> group_buildings(const std::vector<LoadedSource>& sources) {
+  std::map<std::string, Unit> units;
+  for (std::size_t s = 0; s < sources.size(); ++s) {
+    const auto& buildings = sources[s].model.buildings;
+    for (std::size_t b = 0; b < buildings.size(); ++b) {
+      const std::string key =
+          buildings[b].parent_id.empty() ? buildings[b].id : buildings[b].parent_id;
+      Unit& u = units[key];
+      u.id = key;
+      u.meshes.emplace_back(s, b);
+      for (const auto& v : buildings[b].vertices) u.box.extend(Eigen::Vector2d(v.x(), v.y()));
+    }
+  }
+  std::vector<Unit> out;
+  for (auto& [key, u] : units)
+    if (!u.box.isEmpty()) out.push_back(std::move(u));
+  return out;
+}
+
+using TileKey = std::pair<long long, long long>;  // square indices along x and y
+
+struct TilePlan {
+  std::vector<std::size_t> owned, neighbours;  // indices into the units
+};
+
+std::string tile_id(const TileKey& k, double size) {
+  std::ostringstream os;
+  os << std::llround(static_cast<double>(k.first) * size) << '_'
+     << std::llround(static_cast<double>(k.second) * size);
+  return os.str();
+}
+
+/// The border rule: a building belongs to the square holding the centre of its footprint's
+/// box (squares half-open, [x0, x0 + size)); it is voxelised in every square its box,
+/// grown by kReachCells voxels, meets.
+std::map<TileKey, TilePlan> plan_tiles(const std::vector<Unit>& units, double size,
+                                       double reach_m) {
+  std::map<TileKey, TilePlan> plan;
+  auto index = [size](double c) { return static_cast<long long>(std::floor(c / size)); };
+  for (std::size_t u = 0; u < units.size(); ++u) {
+    const Eigen::Vector2d c = units[u].box.center();
+    const TileKey owner{index(c.x()), index(c.y())};
+    plan[owner].owned.push_back(u);
+    const Eigen::Vector2d lo = units[u].box.min().array() - reach_m;
+    const Eigen::Vector2d hi = units[u].box.max().array() + reach_m;
+    for (long long i = index(lo.x()); i <= index(hi.x()); ++i)
+      for (long long j = index(lo.y()); j <= index(hi.y()); ++j)
+        if (TileKey{i, j} != owner) plan[{i, j}].neighbours.push_back(u);
+  }
+  return plan;
+}
+
+/// The digest of everything a tile is built from: its square, frame, the options and the
+/// digests of the sources with a building in it.
+std::string input_digest(const CityTile& t, const std::vector<std::string>& source_digests,
+                         const CityImportRequest& r) {
+  std::ostringstream os;
+  os.precision(17);
+  os << kCityFormatVersion << ';' << kBundleFormatVersion << ';' << t.id << ';' << r.tile_size_m
+     << ';' << t.origin.lat_deg << ';' << t.origin.lon_deg << ';' << t.origin.h_m << ';'
+     << r.voxelize.resolution_m << ';' << r.voxelize.air_above_m << ';' << r.voxelize.margin_m
+     << ';' << (r.options.lod ? *r.options.lod : -1) << ';' << r.options.crs_override << ';'
+     << r.options.default_height_m << ';' << r.options.storey_height_m;
+  for (const auto& d : source_digests) os << ';' << d;
+  return sha256_hex(os.str());
+}
+
+/// The tile's square in its own frame: the box of its four corners at the frame's height.
+Eigen::AlignedBox2d square_in_frame(const Georeference& g, const Eigen::AlignedBox2d& square,
+                                    double h) {
+  Eigen::AlignedBox2d box;
+  for (const auto corner : {Eigen::AlignedBox2d::BottomLeft, Eigen::AlignedBox2d::BottomRight,
+                            Eigen::AlignedBox2d::TopLeft, Eigen::AlignedBox2d::TopRight}) {
+    const Eigen::Vector2d c = square.corner(corner);
+    box.extend(g.to_local(Eigen::Vector3d(c.x(), c.y(), h)).head<2>());
+  }
+  return box;
+}
+
+/// Imports one tile: the sources cut down to the tile's buildings, in the tile's frame.
+CityBundle build_tile(const std::vector<LoadedSource>& sources, const std::vector<Unit>& units,
+                      const TilePlan& plan, const CityTile& tile, const CityImportRequest& r) {
+  std::vector<LoadedSource> cut(sources.size());
+  std::vector<std::string> neighbour_ids;
+  auto take = [&](std::size_t u, bool neighbour) {
+    for (const auto& [s, b] : units[u].meshes) {
+      cut[s].model.buildings.push_back(sources[s].model.buildings[b]);
+      if (neighbour) neighbour_ids.push_back(sources[s].model.buildings[b].id);
+    }
+  };
+  for (std::size_t u : plan.owned) take(u, false);
+  for (std::size_t u : plan.neighbours) take(u, true);
+  std::vector<LoadedSource> used;
+  for (std::size_t s = 0; s < sources.size(); ++s) {
+    if (cut[s].model.buildings.empty()) continue;
+    cut[s].crs = sources[s].crs;
+    cut[s].info = sources[s].info;
+    cut[s].model.format = sources[s].model.format;
+    cut[s].model.crs = sources[s].model.crs;
+    used.push_back(std::move(cut[s]));
+  }
+  ImportRequest ir;
+  ir.options = r.options;
+  ir.voxelize = r.voxelize;
+  ir.frame_origin = tile.origin;
+  const Georeference g(used.front().crs, tile.origin);
+  ir.voxelize.cover_xy = square_in_frame(g, tile.bounds, tile.origin.h_m);
+  CityBundle bundle = import_sources(std::move(used), ir);
+  bundle.metadata.neighbour_buildings = std::move(neighbour_ids);
+  return bundle;
+}
+
+/// The CRS all sources share; CrsError when they differ or it is not projected.
+std::string common_crs(const std::vector<LoadedSource>& sources) {
+  const std::string crs = sources.front().crs;
+  for (const auto& s : sources) {
+    if (s.crs != crs) {
+      throw CrsError(s.info.path + ": CRS " + s.crs + " differs from " + crs + " of " +
+                     sources.front().info.path + "; a city is tiled in one CRS");
+    }
+  }
+  if (!is_projected(crs)) {
+    throw CrsError("a city is tiled in a projected CRS, and " + crs +
+                   " is not one (tiling geographic sources is not supported yet)");
+  }
+  return crs;
+}
+
+/// The old manifest, if `out` holds one that this program reads; empty otherwise.
+CityManifest previous_manifest(const fs::path& out) {
+  if (!is_city(out)) return {};
+  try {
+    return load_city_manifest(out);
+  } catch (const InputError&) {
+    return {};  // an unreadable manifest: every tile is rebuilt
+  }
+}
+
+double lowest_vertex(const std::vector<LoadedSource>& sources) {
+  double h = std::numeric_limits<double>::infinity();
+  for (const auto& s : sources)
+    for (const auto& b : s.model.buildings)
+      for (const auto& v : b.vertices) h = std::min(h, v.z());
+  return h;
+}
+
+/// The manifest entry of a planned tile, without its input digest.
+CityTile describe_tile(const TileKey& key, const TilePlan& plan, const std::vector<Unit>& units,
+                       const std::vector<LoadedSource>& sources, const Georeference& to_geo,
+                       const CityImportRequest& r, double frame_h) {
+  const double size = r.tile_size_m;
+  CityTile t;
+  t.id = tile_id(key, size);
+  const Eigen::Vector2d lo(static_cast<double>(key.first) * size,
+                           static_cast<double>(key.second) * size);
+  t.bounds = Eigen::AlignedBox2d(lo, lo + Eigen::Vector2d::Constant(size));
+  t.file = std::string(kTilesDir) + "/" + t.id;
+  const Eigen::Vector2d c = t.bounds.center();
+  t.origin = to_geo.to_geographic(Eigen::Vector3d(c.x(), c.y(), frame_h));
+  t.buildings = plan.owned.size();
+  std::set<std::size_t> used;
+  for (const auto* list : {&plan.owned, &plan.neighbours})
+    for (std::size_t u : *list)
+      for (const auto& m : units[u].meshes) used.insert(m.first);
+  for (std::size_t u : plan.neighbours) t.neighbour_meshes += units[u].meshes.size();
+  for (std::size_t s : used) t.sources.push_back(sources[s].info.path);
+  return t;
+}
+
+void check_request(const CityImportRequest& r, const fs::path& out) {
+  if (!(r.tile_size_m >= kMinTileSizeM) || r.tile_size_m != std::floor(r.tile_size_m)) {
+    std::ostringstream os;
+    os << "tile size " << r.tile_size_m << " m is not a whole number of metres of at least "
+       << kMinTileSizeM;
+    throw RangeError(os.str());
+  }
+  if (fs::exists(out / "metadata.json")) {
+    throw InputError(out.string() + " is a single bundle; a city needs its own directory");
+  }
+}
+
+}  // namespace
+
+std::vector<fs::path> expand_sources(const std::vector<fs::path>& args) {
+  std::vector<fs::path> out;
+  for (const auto& a : args) {
+    if (fs::is_directory(a)) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::directory_iterator(a)) {
+        const std::string name = e.path().filename().string();
+        if (e.is_regular_file() && !name.empty() && name.front() != '.') files.push_back(e.path());
+      }
+      std::sort(files.begin(), files.end());
+      if (files.empty()) throw InputError(a.string() + ": the directory holds no source files");
+      out.insert(out.end(), files.begin(), files.end());
+    } else if (!fs::exists(a)) {
+      throw InputError(a.string() + ": no such file or directory");
+    } else if (is_list_file(a)) {
+      for (auto& p : read_list(a)) {
+        if (!fs::is_regular_file(p))
+          throw InputError(a.string() + ": lists " + p.string() + ", which is not a file");
+        out.push_back(std::move(p));
+      }
+    } else {
+      out.push_back(a);
+    }
+  }
+  if (out.empty()) throw InputError("no source files given");
+  return out;
+}
+
+CityImportResult import_tiled_city(const CityImportRequest& request, const fs::path& out) {
+  check_request(request, out);
+  std::vector<LoadedSource> sources;
+  for (const auto& p : expand_sources(request.sources)) {
+    sources.push_back(read_source(p, request.options));
+  }
+  CityImportResult result;
+  CityManifest& m = result.manifest;
+  m.crs = common_crs(sources);
+  m.tile_size_m = request.tile_size_m;
+  m.resolution_m = request.voxelize.resolution_m;
+  for (const auto& s : sources) m.sources.push_back(s.info);
+  const std::vector<Unit> units = group_buildings(sources);
+  if (units.empty()) throw InputError("no buildings in the sources");
+  const auto plan =
+      plan_tiles(units, request.tile_size_m, kReachCells * request.voxelize.resolution_m);
+
+  const CityManifest old = previous_manifest(out);
+  std::map<std::string, std::string> old_digests;
+  for (const auto& t : old.tiles) old_digests[t.id] = t.input_digest;
+  const Georeference to_geo(m.crs, GeoPoint{0, 0, 0});
+  const double frame_h = lowest_vertex(sources);
+  fs::create_directories(out / kTilesDir);
+  for (const auto& [key, tp] : plan) {
+    CityTile t = describe_tile(key, tp, units, sources, to_geo, request, frame_h);
+    std::vector<std::string> digests;
+    for (const auto& s : sources)
+      if (std::find(t.sources.begin(), t.sources.end(), s.info.path) != t.sources.end())
+        digests.push_back(s.info.sha256);
+    std::sort(digests.begin(), digests.end());
+    t.input_digest = input_digest(t, digests, request);
+    const auto it = old_digests.find(t.id);
+    const bool current = it != old_digests.end() && it->second == t.input_digest &&
+                         fs::exists(out / t.file / "metadata.json");
+    if (!current) {
+      std::cerr << "helio: building tile " << t.id << "\n";
+      write_bundle(build_tile(sources, units, tp, t, request), out / t.file);
+      ++result.tiles_rebuilt;
+    }
+    m.tiles.push_back(std::move(t));
+  }
+  // Tiles of an earlier import that the grid no longer has.
+  std::set<std::string> keep;
+  for (const auto& t : m.tiles) keep.insert(t.id);
+  for (const auto& e : fs::directory_iterator(out / kTilesDir)) {
+    if (!keep.count(e.path().filename().string())) fs::remove_all(e.path());
+  }
+  write_bytes_atomically(out / kCityManifestFile, city_manifest_to_json(m).dump(2) + "\n");
+  return result;
+}
+
+bool is_city(const fs::path& dir) { return fs::is_regular_file(dir / kCityManifestFile); }
+
+nlohmann::json city_manifest_to_json(const CityManifest& m) {
+  nlohmann::json sources = nlohmann::json::array();
+  for (const auto& s : m.sources) {
+    sources.push_back({{"path", s.path}, {"sha256", s.sha256}, {"format", s.format}});
+  }
+  nlohmann::json tiles = nlohmann::json::array();
+  for (const auto& t : m.tiles) {
+    tiles.push_back(
+        {{"id", t.id},
+         {"bounds",
+          {{"min", {t.bounds.min().x(), t.bounds.min().y()}},
+           {"max", {t.bounds.max().x(), t.bounds.max().y()}}}},
+         {"file", t.file},
+         {"origin", {{"lat", t.origin.lat_deg}, {"lon", t.origin.lon_deg}, {"h", t.origin.h_m}}},
+         {"buildings", t.buildings},
+         {"neighbour_meshes", t.neighbour_meshes},
+         {"sources", t.sources},
+         {"input_digest", t.input_digest}});
+  }
+  return {{"format", "helio city"},
+          {"format_version", m.format_version},
+          {"crs", m.crs},
+          {"tile_size", m.tile_size_m},
+          {"grid_origin", {m.grid_origin.x(), m.grid_origin.y()}},
+          {"resolution", m.resolution_m},
+          {"border_rule",
+           "a building belongs to the tile holding the centre of its footprint's box and is "
+           "voxelised in every tile it reaches"},
+          {"sources", sources},
+          {"tiles", tiles}};
+}
+
+CityManifest city_manifest_from_json(const nlohmann::json& j) {
+  CityManifest m;
+  m.format_version = j.at("format_version").get<int>();
+  if (m.format_version != kCityFormatVersion) {
+    throw InputError("city format version " + std::to_string(m.format_version) +
+                     " is not supported (this program reads version " +
+                     std::to_string(kCityFormatVersion) + ")");
+  }
+  m.crs = j.at("crs").get<std::string>();
+  m.tile_size_m = j.at("tile_size").get<double>();
+  m.grid_origin = {j.at("grid_origin").at(0).get<double>(),
+                   j.at("grid_origin").at(1).get<double>()};
+  m.resolution_m = j.at("resolution").get<double>();
+  for (const auto& s : j.at("sources"))
+    m.sources.push_back({s.at("path"), s.at("sha256"), s.at("format")});
+  for (const auto& jt : j.at("tiles")) {
+    CityTile t;
+    t.id = jt.at("id");
+    const auto& b = jt.at("bounds");
+    t.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(b.at("min").at(0), b.at("min").at(1)),
+                                   Eigen::Vector2d(b.at("max").at(0), b.at("max").at(1)));
+    t.file = jt.at("file");
+    t.origin = {jt.at("origin").at("lat"), jt.at("origin").at("lon"), jt.at("origin").at("h")};
+    t.buildings = jt.at("buildings");
+    t.neighbour_meshes = jt.at("neighbour_meshes");
+    t.sources = jt.at("sources").get<std::vector<std::string>>();
+    t.input_digest = jt.at("input_digest");
+    m.tiles.push_back(std::move(t));
+  }
+  return m;
+}
+
+CityManifest load_city_manifest(const fs::path& dir) {
+  const fs::path file = dir / kCityManifestFile;
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string() + ": cannot open the city manifest");
+  try {
+    return city_manifest_from_json(nlohmann::json::parse(in));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string() + ": " + e.what());
+  } catch (const InputError& e) {
+    throw InputError(file.string() + ": " + e.what());
+  }
+}
+
+}  // namespace helio::mapping
