@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 
 namespace helio::cli {
@@ -53,9 +54,10 @@ void print_city(const mapping::CityManifest& m) {
     std::cout << "  source     " << s.path << " [" << s.format << "] sha256 " << s.sha256 << "\n";
   }
   for (const auto& t : m.tiles) {
-    std::cout << "  tile       " << t.id << "  [" << t.bounds.min().transpose() << "] .. ["
-              << t.bounds.max().transpose() << "]  " << t.buildings << " buildings, "
-              << t.neighbour_meshes << " neighbour meshes  " << t.file << "\n";
+    std::cout << "  tile       " << t.id << "  " << std::fixed << std::setprecision(1) << "["
+              << t.bounds.min().x() << ", " << t.bounds.min().y() << "] .. [" << t.bounds.max().x()
+              << ", " << t.bounds.max().y() << "]  " << std::defaultfloat << t.buildings
+              << " buildings, " << t.neighbour_meshes << " neighbour meshes  " << t.file << "\n";
   }
 }
 

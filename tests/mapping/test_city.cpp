@@ -39,6 +39,13 @@ fs::path process_dir() {
   return fs::temp_directory_path() / ("helio_city_test_" + std::to_string(getpid()));
 }
 
+/// Removes this process's temporary folder when the tests end, whichever ran.
+class RemoveProcessDir : public ::testing::Environment {
+ public:
+  void TearDown() override { fs::remove_all(process_dir()); }
+};
+const auto* const kCleanUp = ::testing::AddGlobalTestEnvironment(new RemoveProcessDir);
+
 CityImportRequest berlin_request(std::vector<fs::path> sources) {
   CityImportRequest r;
   r.sources = std::move(sources);
@@ -289,6 +296,7 @@ TEST(CityCli, ImportWritesACityThatInfoListsWithBoundsAndIds) {
       0)
       << tile_info;
   EXPECT_NE(tile_info.find("city bundle"), std::string::npos);
+  fs::remove_all(process_dir());
 }
 
 }  // namespace
