@@ -240,6 +240,21 @@ TEST(CityImport, RebuildsOnlyTheTilesAChangedSourceTouches) {
   EXPECT_GT(touched, 0u);
   EXPECT_LT(touched, third.manifest.tiles.size());
   EXPECT_EQ(third.tiles_rebuilt, touched);
+
+  // A source dropped: the tiles only it had leave the manifest and the disk.
+  const fs::path dropped = dir / "src" / "tile_3910_5819.gml";
+  const auto fourth =
+      import_tiled_city(berlin_request({dir / "src" / "tile_3900_5817.gml", changed}), city);
+  std::set<std::string> kept;
+  for (const auto& t : fourth.manifest.tiles) kept.insert(t.id);
+  std::size_t gone = 0;
+  for (const auto& t : third.manifest.tiles) {
+    if (kept.count(t.id)) continue;
+    ++gone;
+    EXPECT_EQ(t.sources, std::vector<std::string>{dropped.string()}) << t.id;
+    EXPECT_FALSE(fs::exists(city / t.file)) << t.id;
+  }
+  EXPECT_GT(gone, 0u);
   fs::remove_all(dir);
 }
 
