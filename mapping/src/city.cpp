@@ -181,8 +181,46 @@ CityBundle build_tile(const std::vector<LoadedSource>& sources, const std::vecto
   return bundle;
 }
 
-/// The CRS all sources share; CrsError when they differ or it is not projected.
-std::string common_crs(const std::vector<LoadedSource>& sources) {
+/// Projects geographic sources (OSM's lon/lat) into the WGS 84 UTM zone of their centre with
+/// PROJ, heights kept, so that they can be tiled in metres; returns that CRS.
+std::string project_to_utm(std::vector<LoadedSource>& sources, const std::string& crs) {
+  const Georeference to_geo(crs, GeoPoint{0, 0, 0});
+  Eigen::AlignedBox2d box;  // (lon, lat) degrees
+  for (const auto& s : sources)
+    for (const auto& b : s.model.buildings)
+      for (const auto& v : b.vertices) {
+        const GeoPoint g = to_geo.to_geographic(v);
+        box.extend(Eigen::Vector2d(g.lon_deg, g.lat_deg));
+      }
+  if (box.isEmpty()) throw InputError("no buildings in the sources");
+  constexpr double kUtmZoneWidthDeg = 6.0;
+  const int zone = static_cast<int>(std::floor((box.center().x() + 180.0) / kUtmZoneWidthDeg)) + 1;
+  const std::string utm = "EPSG:" + std::to_string((box.center().y() >= 0 ? 32600 : 32700) + zone);
+  PJ_CONTEXT* ctx = proj_context_create();
+  proj_context_set_enable_network(ctx, 0);
+  PJ* p = proj_create_crs_to_crs(ctx, "EPSG:4326", utm.c_str(), nullptr);
+  if (!p) {
+    proj_context_destroy(ctx);
+    throw CrsError("PROJ cannot project WGS 84 to " + utm);
+  }
+  for (auto& s : sources) {
+    for (auto& b : s.model.buildings)
+      for (auto& v : b.vertices) {
+        const GeoPoint g = to_geo.to_geographic(v);
+        const PJ_COORD r = proj_trans(p, PJ_FWD, proj_coord(g.lat_deg, g.lon_deg, 0, 0));
+        v = Eigen::Vector3d(r.v[0], r.v[1], g.h_m);
+      }
+    s.crs = utm;
+    s.model.crs = utm;
+  }
+  proj_destroy(p);
+  proj_context_destroy(ctx);
+  return utm;
+}
+
+/// The CRS all sources share (CrsError when they differ); geographic sources are projected
+/// into the UTM zone of their centre first.
+std::string common_crs(std::vector<LoadedSource>& sources) {
   const std::string crs = sources.front().crs;
   for (const auto& s : sources) {
     if (s.crs != crs) {
@@ -190,11 +228,9 @@ std::string common_crs(const std::vector<LoadedSource>& sources) {
                      sources.front().info.path + "; a city is tiled in one CRS");
     }
   }
-  if (!is_projected(crs)) {
-    throw CrsError("a city is tiled in a projected CRS, and " + crs +
-                   " is not one (tiling geographic sources is not supported yet)");
-  }
-  return crs;
+  if (is_projected(crs)) return crs;
+  if (crs == "LOCAL") throw CrsError("a local mesh cannot be tiled; give --crs EPSG:N");
+  return project_to_utm(sources, crs);
 }
 
 /// The old manifest, if `out` holds one that this program reads; empty otherwise.

@@ -269,6 +269,35 @@ TEST(CityImport, RefusesABadTileSizeMixedCrsAndMissingSources) {
   EXPECT_THROW(expand_sources({kBerlin / "no_such_file.gml"}), helio::InputError);
 }
 
+TEST(CityImport, AnOsmSourceIsTiledInTheUtmZoneOfItsCentre) {
+  // Munich, 10.07 E 48.14 N: UTM zone 32 north (EPSG:32632).
+  const fs::path osm =
+      fs::path(HELIO_ASSETS_DIR) / "cities" / "munich" / "munich_10.068_48.135_10.071_48.137.osm";
+  CityImportRequest r = berlin_request({osm});
+  r.tile_size_m = 100.0;
+  const auto city = import_tiled_city(r, process_dir() / "munich").manifest;
+  EXPECT_EQ(city.crs, "EPSG:32632");
+  std::size_t owned = 0;
+  for (const auto& t : city.tiles) {
+    owned += t.buildings;
+    // The tile's frame origin lies in its square: projected back through PROJ directly.
+    PJ_CONTEXT* ctx = proj_context_create();
+    PJ* p = proj_create_crs_to_crs(ctx, "EPSG:4326", "EPSG:32632", nullptr);
+    const PJ_COORD c = proj_trans(p, PJ_FWD, proj_coord(t.origin.lat_deg, t.origin.lon_deg, 0, 0));
+    proj_destroy(p);
+    proj_context_destroy(ctx);
+    EXPECT_NEAR(c.v[0], t.bounds.center().x(), 1e-3) << t.id;
+    EXPECT_NEAR(c.v[1], t.bounds.center().y(), 1e-3) << t.id;
+  }
+  ImportRequest single;
+  single.sources = {osm};
+  single.voxelize.resolution_m = kResolutionM;
+  EXPECT_EQ(owned, import_city(single).metadata.buildings);
+  // PROVENANCE.md: 33 building ways, of which the reader skips two that are no closed polygon
+  // (it warns, naming w275490779 and w275490781).
+  EXPECT_EQ(owned, 31u);
+}
+
 /// `helio import --tile-size` and `helio info CITY --json` as a user runs them.
 int run(const std::string& args, std::string& output) {
   const std::string cmd = std::string(HELIO_CLI_PATH) + " " + args + " 2>&1";
@@ -311,6 +340,15 @@ TEST(CityCli, ImportWritesACityThatInfoListsWithBoundsAndIds) {
       0)
       << tile_info;
   EXPECT_NE(tile_info.find("city bundle"), std::string::npos);
+  // Options a city does not take yet are refused by name, and nothing is written.
+  std::string refused;
+  const std::string small = (kBerlin / "tile_3900_5819.gml").string();
+  EXPECT_NE(run("import " + small + " --tile-size 500 --terrain " + small + " --out " +
+                    (process_dir() / "refused").string(),
+                refused),
+            0);
+  EXPECT_NE(refused.find("--terrain"), std::string::npos) << refused;
+  EXPECT_FALSE(fs::exists(process_dir() / "refused"));
   fs::remove_all(process_dir());
 }
 
