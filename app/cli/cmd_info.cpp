@@ -2,11 +2,13 @@
 #include "command_registry.hpp"
 
 #include "helio/mapping/bundle.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/shadow/atlas.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 
 namespace helio::cli {
@@ -43,8 +45,25 @@ void print_atlas(const nlohmann::json& a) {
   }
 }
 
+void print_city(const mapping::CityManifest& m) {
+  std::cout << "city of " << m.tiles.size() << " tiles of " << m.tile_size_m << " m (format "
+            << m.format_version << ")\n"
+            << "  crs        " << m.crs << "\n"
+            << "  resolution " << m.resolution_m << " m\n";
+  for (const auto& s : m.sources) {
+    std::cout << "  source     " << s.path << " [" << s.format << "] sha256 " << s.sha256 << "\n";
+  }
+  for (const auto& t : m.tiles) {
+    std::cout << "  tile       " << t.id << "  " << std::fixed << std::setprecision(1) << "["
+              << t.bounds.min().x() << ", " << t.bounds.min().y() << "] .. [" << t.bounds.max().x()
+              << ", " << t.bounds.max().y() << "]  " << std::defaultfloat << t.buildings
+              << " buildings, " << t.neighbour_meshes << " neighbour meshes  " << t.file << "\n";
+  }
+}
+
 const RegisterCommand kInfo([](CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "Describe a city bundle or a shadow atlas");
+  auto* cmd =
+      app.add_subcommand("info", "Describe a city bundle, a city of tiles or a shadow atlas");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   cmd->add_option("path", *path, "City bundle directory or atlas file")->required();
@@ -57,6 +76,15 @@ const RegisterCommand kInfo([](CLI::App& app) {
         std::cout << a.dump(2) << "\n";
       } else {
         print_atlas(a);
+      }
+      return 0;
+    }
+    if (mapping::is_city(*path)) {
+      const auto c = mapping::load_city_manifest(*path);
+      if (*json) {
+        std::cout << mapping::city_manifest_to_json(c).dump(2) << "\n";
+      } else {
+        print_city(c);
       }
       return 0;
     }
