@@ -45,6 +45,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <utility>
 
 namespace helio::shadow {
 namespace {
@@ -622,14 +623,28 @@ double exact_volume(const EMesh& mesh) {
   return CGAL::to_double(sum / 6);
 }
 
-/// Rounds `exact` to doubles into out's mesh (each coordinate to the nearest double) and checks
-/// the rounded mesh with exact predicates on the doubles (Epick). Returns the faces of `exact`
-/// whose rounded triangle is degenerate (three collinear points) or meets a face it does not
-/// share a vertex or edge with: those are what rounding broke.
-std::vector<EFace> round_into(const EMesh& exact, ShadowVolume& out) {
+/// What rounding an exact mesh to doubles broke, judged by exact predicates on the doubles:
+/// faces whose rounded triangle is degenerate (three collinear points; two vertices rounding
+/// onto one point make every triangle on their edge one), and faces whose rounded triangle
+/// meets one it shares no vertex or edge with. Degenerate faces count first: CGAL's
+/// intersection test needs non-degenerate triangles, so it runs only when there are none.
+struct RoundingDefects {
+  std::vector<EFace> degenerate, crossing;
+  bool empty() const { return degenerate.empty() && crossing.empty(); }
+  /// The measure a repair edit must decrease (lexicographic), so the repair cannot cycle.
+  bool fewer_than(const RoundingDefects& other) const {
+    return std::make_pair(degenerate.size(), crossing.size()) <
+           std::make_pair(other.degenerate.size(), other.crossing.size());
+  }
+  std::vector<EFace> faces() const { return degenerate.empty() ? crossing : degenerate; }
+};
+
+/// Rounds `exact` to doubles into out's mesh (each coordinate to the nearest double), sets
+/// out's checks (closed, self_intersecting, bounds_volume) from exact predicates on the
+/// rounded mesh (Epick) and returns what the rounding broke.
+RoundingDefects round_into(const EMesh& exact, ShadowVolume& out) {
   out.vertices.clear();
   out.triangles.clear();
-  out.volume_m3 = exact_volume(exact);
   std::vector<std::uint32_t> ids(exact.number_of_vertices() + exact.number_of_removed_vertices());
   for (EVertex v : exact.vertices()) {
     const auto& p = exact.point(v);
@@ -654,28 +669,29 @@ std::vector<EFace> round_into(const EMesh& exact, ShadowVolume& out) {
   const IMesh rounded = to_surface_mesh<IMesh>(out);
   const bool same_faces = rounded.number_of_faces() == out.triangles.size();
   out.closed = same_faces && CGAL::is_closed(rounded);
-  std::vector<EFace> bad;
+  RoundingDefects defects;
   auto point = [&](std::uint32_t i) {
     const Eigen::Vector3d& p = out.vertices[i];
     return IK::Point_3(p.x(), p.y(), p.z());
   };
   for (std::size_t i = 0; i < out.triangles.size(); ++i) {
     const auto& t = out.triangles[i];
-    if (CGAL::collinear(point(t[0]), point(t[1]), point(t[2]))) bad.push_back(order[i]);
+    if (CGAL::collinear(point(t[0]), point(t[1]), point(t[2])))
+      defects.degenerate.push_back(order[i]);
   }
-  // Degenerate triangles break the preconditions of the intersection test: it runs without.
-  if (bad.empty()) {
+  if (defects.degenerate.empty()) {
     std::vector<std::pair<IMesh::Face_index, IMesh::Face_index>> pairs;
     PMP::self_intersections(rounded, std::back_inserter(pairs));
     out.self_intersecting = !pairs.empty();
     if (same_faces)
-      for (const auto& [f, g] : pairs) bad.insert(bad.end(), {order[f.idx()], order[g.idx()]});
+      for (const auto& [f, g] : pairs)
+        defects.crossing.insert(defects.crossing.end(), {order[f.idx()], order[g.idx()]});
   } else {
     out.self_intersecting = true;
   }
   out.bounds_volume = out.closed && !out.self_intersecting && PMP::does_bound_a_volume(rounded);
   out.status = ShadowVolumeStatus::kOk;
-  return bad;
+  return defects;
 }
 
 /// Largest distance, metres, by which the repair of a rounded mesh may move the surface (a
@@ -748,19 +764,28 @@ bool apply(EMesh& m, const LocalEdit& e) {
 }
 
 /// One repair pass over the faces that rounding broke: for each one still present, the
-/// smallest edit after which the exact mesh is still an embedded solid (checked exactly on the
-/// whole mesh) is applied. Returns the number applied; `moved_m` becomes the largest move.
-int repair_pass(EMesh& exact, const std::vector<EFace>& bad, double& moved_m,
+/// smallest edit after which the rounded mesh has fewer defects (RoundingDefects::fewer_than)
+/// and the exact mesh is still an embedded solid (checked exactly on the whole mesh) is
+/// applied. Requiring fewer defects keeps an edit that only moves a defect elsewhere out: a
+/// flip of a flat pair next to two vertices that round onto one point (BLDG_0003000a004883d2)
+/// replaced one degenerate triangle by another, pass after pass, while the collapse of the
+/// edge between them, which welds the two, was never reached. `defects` is updated; returns
+/// the number of edits applied; `moved_m` becomes the largest move.
+int repair_pass(EMesh& exact, RoundingDefects& defects, double& moved_m,
                 const std::function<bool()>& should_stop) {
   int applied = 0;
-  for (EFace f : bad) {
+  ShadowVolume scratch;
+  for (EFace f : defects.faces()) {
     if (exact.is_removed(f)) continue;
     for (const LocalEdit& edit : edits_of(exact, f)) {
-      poll(should_stop);    // each try costs an exact self-intersection test
+      poll(should_stop);
       EMesh trial = exact;  // Surface_mesh copies keep their indices
       if (!apply(trial, edit)) continue;
-      if (!is_embedded_solid(trial)) continue;
+      RoundingDefects after = round_into(trial, scratch);  // cheap: filtered predicates
+      if (!after.fewer_than(defects)) continue;
+      if (!is_embedded_solid(trial)) continue;  // exact self-intersection test: the costly one
       exact = std::move(trial);
+      defects = std::move(after);
       moved_m = std::max(moved_m, edit.moved_m);
       ++applied;
       break;
@@ -772,26 +797,28 @@ int repair_pass(EMesh& exact, const std::vector<EFace>& bad, double& moved_m,
 /// Rounds the exact result into `out` so that the rounded mesh keeps what the exact one has:
 /// round, find the faces the rounding broke with exact predicates on the doubles, repair them
 /// locally in the exact mesh by edits that create no point (edge collapses and flips, each kept
-/// only if the exact mesh stays an embedded solid), and round again: iterated rounding with
-/// a local repair step, as in iterated snap rounding (Halperin and Packer 2002, for segments
-/// in 2D; Valque 2024, "3D snap rounding", thesis, Universite de Lorraine, behind CGAL 6.1's
-/// autorefine_triangle_soup snapping, which Debian 12's CGAL 5.5 lacks). A result that still
-/// fails after kRoundingRepairPasses, or whose broken faces no edit can repair, is reported by
-/// its checks (valid() false). out.volume_m3 is that of the repaired exact mesh. Only an
-/// exact mesh that is an embedded solid is repaired (`repair`): one that touches itself fails
-/// the checks where it touches, which no edit should remove.
+/// only if the rounded mesh gets fewer defects and the exact mesh stays an embedded solid), and
+/// round again: iterated rounding with a local repair step, as in iterated snap rounding
+/// (Halperin and Packer 2002, for segments in 2D; Valque 2024, "3D snap rounding", thesis,
+/// Universite de Lorraine, behind CGAL 6.1's autorefine_triangle_soup snapping, which Debian
+/// 12's CGAL 5.5 lacks). A result that still fails after kRoundingRepairPasses, or whose broken
+/// faces no edit can repair, is reported by its checks (valid() false). out.volume_m3 is that
+/// of the repaired exact mesh. Only an exact mesh that is an embedded solid is repaired
+/// (`repair`): one that touches itself fails the checks where it touches, which no edit should
+/// remove.
 void round_with_repair(EMesh exact, ShadowVolume& out, bool repair,
                        const std::function<bool()>& should_stop) {
   out.rounding_edits = 0;
   out.rounding_moved_m = 0;
-  for (int pass = 0;; ++pass) {
-    const std::vector<EFace> bad = round_into(exact, out);
-    if (!repair || out.valid() || bad.empty() || pass == kRoundingRepairPasses) return;
-    const int applied = repair_pass(exact, bad, out.rounding_moved_m, should_stop);
-    if (applied == 0) return;
+  RoundingDefects defects = round_into(exact, out);
+  for (int pass = 0; repair && !defects.empty() && pass < kRoundingRepairPasses; ++pass) {
+    const int applied = repair_pass(exact, defects, out.rounding_moved_m, should_stop);
+    if (applied == 0) break;
     out.rounding_edits += applied;
     exact.collect_garbage();
+    defects = round_into(exact, out);  // indices changed with the garbage collection
   }
+  out.volume_m3 = exact_volume(exact);
 }
 
 /// Sets the sun fields of `result` from the unit vector s towards the sun.

@@ -19,6 +19,7 @@
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
 #include <CGAL/Polygon_mesh_processing/repair_polygon_soup.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
+#include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
 #include <gtest/gtest.h>
@@ -184,9 +185,10 @@ void expect_parameters(const ShadowVolume& v, const Expected& e) {
 }
 
 /// Independent of the construction: the building's triangles, welded and oriented as a surface
-/// on doubles, intersect themselves, and the surface is one connected piece (several closed
-/// parts that overlap are united into a solid instead). Such a building has no inside to
-/// subtract, so its volume includes the building (docs/shadow_volumes.md).
+/// on doubles, its holes filled (CGAL's triangulate_hole with a 2D CDT, as docs/shadow_volumes.md
+/// step 1 says; on doubles here, exact there), intersect themselves, and the surface is one
+/// connected piece (several closed parts that overlap are united into a solid instead). Such a
+/// building has no inside to subtract, so its volume includes the building.
 bool single_self_intersecting_surface(const CityMesh& mesh, std::uint32_t building) {
   std::vector<K::Point_3> points;
   std::vector<std::vector<std::size_t>> polygons;
@@ -198,6 +200,11 @@ bool single_self_intersecting_surface(const CityMesh& mesh, std::uint32_t buildi
   PMP::orient_polygon_soup(points, polygons);
   Mesh m;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, m);
+  std::vector<Mesh::Halfedge_index> borders;
+  PMP::extract_boundary_cycles(m, std::back_inserter(borders));
+  for (auto h : borders)
+    PMP::triangulate_hole(m, h, CGAL::Emptyset_iterator(),
+                          CGAL::parameters::use_2d_constrained_delaunay_triangulation(true));
   std::vector<Mesh> parts;
   PMP::split_connected_components(m, parts);
   return PMP::does_self_intersect(m) && parts.size() == 1;
@@ -565,6 +572,33 @@ TEST(ShadowVolume, BerlinAfternoonBuildingKeepsAValidRoundedMesh) {
       untruncated(mesh, 0, sun.direction_enu, single_self_intersecting_surface(mesh, 0),
                   options.ground_z_m),
       200, 29);
+}
+
+// The building `helio shadow-volumes` left out on the same slot after that fix ("rounded mesh
+// failed the validity checks"): two vertices of its exact volume, 1.8e-17 m apart, round to
+// the same double point, so every triangle on the edge between them turns into a segment. The
+// double mesh returned must pass CGAL's three checks (computed here on it) and be the set the
+// brute force shades (a self-intersecting surface: the building's inside included).
+TEST(ShadowVolume, BerlinAfternoonVerticesRoundingOntoOnePointAreWelded) {
+  const auto sun =
+      helio::shadow::sun_position(52.49997031045103, 13.401463330630081, 32.65,
+                                  helio::shadow::parse_iso8601("2026-06-21T16:00:00+02:00"));
+  ShadowVolumeOptions options;
+  options.ground_z_m = -0.0033314713924212924;
+  CityMesh mesh = read_building("BLDG_0003000a004883d2");
+  ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun.direction_enu, options);
+  ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+  const MeshChecks c = check_mesh(v);
+  EXPECT_TRUE(c.closed);
+  EXPECT_FALSE(c.self_intersecting);
+  EXPECT_TRUE(c.bounds_volume);
+  EXPECT_TRUE(v.valid());
+  EXPECT_GE(v.rounding_edits, 1);  // the weld
+  expect_matches_brute_force(
+      mesh, 0, v, sun.direction_enu,
+      untruncated(mesh, 0, sun.direction_enu, single_self_intersecting_surface(mesh, 0),
+                  options.ground_z_m),
+      300, 31);
 }
 
 // A closed box whose roof is a fan round one vertex pulled out through the north wall: a
