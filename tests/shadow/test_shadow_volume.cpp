@@ -186,9 +186,9 @@ void expect_parameters(const ShadowVolume& v, const Expected& e) {
 
 /// Independent of the construction: the building's triangles, welded and oriented as a surface
 /// on doubles, its holes filled (CGAL's triangulate_hole with a 2D CDT, as docs/shadow_volumes.md
-/// step 1 says; on doubles here, exact there), intersect themselves, and the surface is one
-/// connected piece (several closed parts that overlap are united into a solid instead). Such a
-/// building has no inside to subtract, so its volume includes the building.
+/// step 1 says; on doubles here, exact there), intersect themselves, and the surface is not
+/// several edge-connected parts that are each a solid (those are united into a solid instead).
+/// Such a building has no inside to subtract, so its volume includes the building.
 bool single_self_intersecting_surface(const CityMesh& mesh, std::uint32_t building) {
   std::vector<K::Point_3> points;
   std::vector<std::vector<std::size_t>> polygons;
@@ -205,9 +205,14 @@ bool single_self_intersecting_surface(const CityMesh& mesh, std::uint32_t buildi
   for (auto h : borders)
     PMP::triangulate_hole(m, h, CGAL::Emptyset_iterator(),
                           CGAL::parameters::use_2d_constrained_delaunay_triangulation(true));
+  if (!PMP::does_self_intersect(m)) return false;
   std::vector<Mesh> parts;
   PMP::split_connected_components(m, parts);
-  return PMP::does_self_intersect(m) && parts.size() == 1;
+  if (parts.size() == 1) return true;
+  for (const Mesh& part : parts)
+    if (!CGAL::is_closed(part) || PMP::does_self_intersect(part) || !PMP::does_bound_a_volume(part))
+      return true;
+  return false;
 }
 
 /// p is in the shadow volume: shaded and outside the building, or, for a volume that includes
