@@ -16,7 +16,9 @@ class FlatEnv final : public helio::shadow::Environment {
   Eigen::AlignedBox3d bounds() const override {
     return {Eigen::Vector3d(-100, -100, 0), Eigen::Vector3d(100, 100, 100)};
   }
-  bool occupied(const Eigen::Vector3d& p) const override { return p.z() < 1; }
+  helio::shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    return p.z() < 1 ? helio::shadow::Occupancy::occupied : helio::shadow::Occupancy::free;
+  }
   double clearance(const Eigen::Vector3d& p) const override { return p.z(); }
   bool sunlit(const Eigen::Vector3d& p, helio::shadow::UtcTime) const override { return p.x() > 0; }
   double solar_power(const helio::shadow::Pose&, helio::shadow::UtcTime) const override { return 1; }

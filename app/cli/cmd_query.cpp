@@ -54,7 +54,8 @@ json build_params(const std::string& method, const std::vector<std::string>& a,
   } else if (method == "sun") {
     if (!a.empty()) throw helio::RangeError("query sun: takes no arguments (use --time)");
     need_time();
-  } else if (method == "occupied" || method == "clearance" || method == "sunlit") {
+  } else if (method == "occupied" || method == "occupancy" || method == "clearance" ||
+             method == "sunlit") {
     if (a.empty() || a.size() % 3 != 0)
       throw helio::RangeError("query " + method + ": give X Y Z (metres), or several triples");
     json pts = json::array();
@@ -100,9 +101,10 @@ json build_params(const std::string& method, const std::vector<std::string>& a,
     }
     if (!p.is_object()) throw helio::InputError(a[0] + ": expected a JSON object");
   } else {
-    throw helio::RangeError("query: unknown method '" + method +
-                            "' (hello, info, sun, occupied, clearance, sunlit, solar_power, "
-                            "raycast, shadow_volume, plan)");
+    throw helio::RangeError(
+        "query: unknown method '" + method +
+        "' (hello, info, sun, occupied, occupancy, clearance, sunlit, solar_power, "
+        "raycast, shadow_volume, plan)");
   }
   return p;
 }
@@ -174,6 +176,7 @@ const helio::cli::RegisterCommand kRegisterQuery{[](CLI::App& app) -> std::funct
                "helio query (BUNDLE | --connect ADDR) METHOD ARGS...");
   sub->add_option("args", o->args,
                   "[BUNDLE] METHOD ARGS...: METHOD is hello, info, sun, occupied X Y Z..., "
+                  "occupancy X Y Z..., "
                   "clearance X Y Z..., sunlit X Y Z..., solar_power X Y Z [HEADING BANK PITCH "
                   "degrees], raycast X Y Z DX DY DZ [MAX], shadow_volume BUILDING, plan "
                   "REQUEST.json; local ENU metres")

@@ -33,10 +33,11 @@ Eigen::AlignedBox3d VoxelGridEnvironment::bounds() const {
   return {Eigen::Vector3d::Zero(), Eigen::Vector3d(nx_, ny_, nz_)};
 }
 
-bool VoxelGridEnvironment::occupied(const Eigen::Vector3d& p) const {
+shadow::Occupancy VoxelGridEnvironment::occupancy(const Eigen::Vector3d& p) const {
+  if (!(p.x() >= 0 && p.y() >= 0 && p.z() >= 0 && p.x() < nx_ && p.y() < ny_ && p.z() < nz_))
+    return shadow::Occupancy::unknown;  // also NaN
   const int x = int(std::floor(p.x())), y = int(std::floor(p.y())), z = int(std::floor(p.z()));
-  if (x < 0 || y < 0 || z < 0 || x >= nx_ || y >= ny_ || z >= nz_) return true;
-  return cell_occupied(x, y, z);
+  return cell_occupied(x, y, z) ? shadow::Occupancy::occupied : shadow::Occupancy::free;
 }
 
 double VoxelGridEnvironment::clearance(const Eigen::Vector3d& p) const {

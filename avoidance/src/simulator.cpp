@@ -166,14 +166,15 @@ SimResult simulate(const DynamicScenario& sc, const planning::ScenarioWorld& wor
     // Truth: distances and collisions.
     double d_obs = std::numeric_limits<double>::infinity();
     for (const auto& o : sc.obstacles) d_obs = std::min(d_obs, o.distance(p, t) - K.body_radius_m);
-    // Outside the mapped box nothing is known (occupied() says true there): leaving the
-    // map is logged, not counted as a collision with a building.
-    const bool in_map = env.bounds().contains(p);
-    if (!in_map) ++r.steps_outside_map;
-    const double d_bld = !in_map ? std::numeric_limits<double>::infinity()
-                         : env.occupied(p) ? -K.body_radius_m
-                                           : building_distance(world, env, p, K.body_radius_m) -
-                                                 K.body_radius_m;
+    // Where the map knows nothing (outside it) there is no building to hit: a step there
+    // is logged, not counted as a collision.
+    const shadow::Occupancy state = env.occupancy(p);
+    if (state == shadow::Occupancy::unknown) ++r.steps_outside_map;
+    const double d_bld = state == shadow::Occupancy::unknown
+                             ? std::numeric_limits<double>::infinity()
+                         : state == shadow::Occupancy::occupied
+                             ? -K.body_radius_m
+                             : building_distance(world, env, p, K.body_radius_m) - K.body_radius_m;
     const double nearest = std::min(d_obs, d_bld);
     r.min_clearance_m = std::min(r.min_clearance_m, nearest);
     r.min_obstacle_distance_m = std::min(r.min_obstacle_distance_m, d_obs);

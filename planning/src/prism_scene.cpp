@@ -40,11 +40,16 @@ PrismScene::PrismScene(PrismSceneConfig config) : cfg_(std::move(config)) {
   if (!cfg_.sun_point) cfg_.sun_direction.normalize();
 }
 
-bool PrismScene::occupied(const Eigen::Vector3d& p) const {
-  if (!cfg_.bounds.contains(p)) return true;
-  for (const auto& b : cfg_.prisms)
-    if (b.contains(p)) return true;
-  return false;
+shadow::Occupancy PrismScene::occupancy(const Eigen::Vector3d& p) const {
+  const Eigen::AlignedBox3d& b = cfg_.bounds;
+  if (!b.contains(p)) {
+    const bool below_ground = p.z() < b.min().z() && p.x() >= b.min().x() && p.x() <= b.max().x() &&
+                              p.y() >= b.min().y() && p.y() <= b.max().y();
+    return below_ground ? shadow::Occupancy::occupied : shadow::Occupancy::unknown;
+  }
+  for (const auto& q : cfg_.prisms)
+    if (q.contains(p)) return shadow::Occupancy::occupied;
+  return shadow::Occupancy::free;
 }
 
 double PrismScene::clearance(const Eigen::Vector3d& p) const {

@@ -29,9 +29,11 @@ class FuzzEnv final : public helio::shadow::Environment {
   Eigen::AlignedBox3d bounds() const override {
     return {Eigen::Vector3d(-50, -50, 0), Eigen::Vector3d(50, 50, 60)};
   }
-  bool occupied(const Eigen::Vector3d& p) const override {
-    if (!bounds().contains(p)) return true;
-    return p.x() >= 10 && p.x() <= 20 && p.y() >= 10 && p.y() <= 20 && p.z() <= 30;
+  helio::shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    using helio::shadow::Occupancy;
+    if (!bounds().contains(p)) return Occupancy::unknown;
+    const bool in_box = p.x() >= 10 && p.x() <= 20 && p.y() >= 10 && p.y() <= 20 && p.z() <= 30;
+    return in_box ? Occupancy::occupied : Occupancy::free;
   }
   double clearance(const Eigen::Vector3d& p) const override { return occupied(p) ? 0 : 1; }
   bool sunlit(const Eigen::Vector3d& p, UtcTime) const override { return p.z() > 30; }

@@ -150,8 +150,21 @@ json RemoteEnvironment::result_of(const std::string& line, const std::string& me
   return std::move(reply["result"]);
 }
 
-bool RemoteEnvironment::occupied(const Eigen::Vector3d& p) const {
-  return call("occupied", {{"point", vec3(p)}}).at("occupied").get<bool>();
+namespace {
+
+shadow::Occupancy occupancy_of(const json& j) {
+  const std::string s = j.is_string() ? j.get<std::string>() : std::string();
+  if (s == "free") return shadow::Occupancy::free;
+  if (s == "occupied") return shadow::Occupancy::occupied;
+  if (s == "unknown") return shadow::Occupancy::unknown;
+  throw RemoteError(0, "helio server: occupancy reply " + j.dump() +
+                           " is none of \"free\", \"occupied\", \"unknown\"");
+}
+
+}  // namespace
+
+shadow::Occupancy RemoteEnvironment::occupancy(const Eigen::Vector3d& p) const {
+  return occupancy_of(call("occupancy", {{"point", vec3(p)}}).at("occupancy"));
 }
 
 double RemoteEnvironment::clearance(const Eigen::Vector3d& p) const {
@@ -237,17 +250,14 @@ bool parse_plain_batch(std::string_view line, long long id, std::string_view key
 
 }  // namespace
 
-std::vector<double> RemoteEnvironment::batch_values(const std::string& method, const char* key,
-                                                    bool boolean,
-                                                    const std::vector<Eigen::Vector3d>& points,
-                                                    const std::string& extra) const {
-  std::vector<double> out;
-  out.reserve(points.size());
-  // Chunks respect both server limits: points per request and bytes per request line.
+void RemoteEnvironment::send_chunks(const std::string& method, const char* key,
+                                    const std::vector<std::string>& items, const std::string& extra,
+                                    const ChunkReader& read) const {
+  // Chunks respect both server limits: items per request and bytes per request line.
   const std::size_t byte_budget = max_request_bytes_ > 8192 ? max_request_bytes_ - 4096 : max_request_bytes_ / 2;
-  std::string request, one;
+  std::string request;
   std::size_t begin = 0;
-  while (begin < points.size()) {
+  while (begin < items.size()) {
     std::lock_guard lock(mutex_);
     const long long id = impl_->next_id++;
     request.clear();
@@ -257,37 +267,65 @@ std::vector<double> RemoteEnvironment::batch_values(const std::string& method, c
     request += method;
     request += "\",\"params\":{";
     request += extra;
-    request += "\"points\":[";
+    request += '"';
+    request += key;
+    request += "\":[";
     std::size_t end = begin;
-    while (end < points.size() && end - begin < max_batch_) {
-      one.clear();
-      if (end > begin) one += ',';
-      one += '[';
-      append_number(one, points[end].x());
-      one += ',';
-      append_number(one, points[end].y());
-      one += ',';
-      append_number(one, points[end].z());
-      one += ']';
-      if (end > begin && request.size() + one.size() + 4 > byte_budget) break;
-      request += one;
+    while (end < items.size() && end - begin < max_batch_) {
+      const std::size_t add = items[end].size() + (end > begin ? 1 : 0);
+      if (end > begin && request.size() + add + 4 > byte_budget) break;
+      if (end > begin) request += ',';
+      request += items[end];
       ++end;
     }
     request += "]}}\n";
     impl_->write_all(request);
-    const std::string line = impl_->read_line();
-    if (parse_plain_batch(line, id, key, boolean, end - begin, out)) {
-      begin = end;
-      continue;
-    }
-    // An error, or a shape the direct reader does not know: the general reader decides.
-    json r = result_of(line, method, id);
-    const json& values = r.at(key);
-    if (!values.is_array() || values.size() != end - begin)
-      throw RemoteError(0, "helio server: " + method + " batch reply has the wrong size");
-    for (const auto& v : values) out.push_back(boolean ? (v.get<bool>() ? 1.0 : 0.0) : as_double(v));
+    read(impl_->read_line(), id, end - begin);
     begin = end;
   }
+}
+
+namespace {
+
+/// "[x,y,z]" with the shortest round-tripping numbers.
+std::string point_text(const Eigen::Vector3d& p) {
+  std::string one = "[";
+  append_number(one, p.x());
+  one += ',';
+  append_number(one, p.y());
+  one += ',';
+  append_number(one, p.z());
+  one += ']';
+  return one;
+}
+
+std::vector<std::string> point_texts(const std::vector<Eigen::Vector3d>& points) {
+  std::vector<std::string> out;
+  out.reserve(points.size());
+  for (const auto& p : points) out.push_back(point_text(p));
+  return out;
+}
+
+}  // namespace
+
+std::vector<double> RemoteEnvironment::batch_values(const std::string& method, const char* key,
+                                                    bool boolean,
+                                                    const std::vector<Eigen::Vector3d>& points,
+                                                    const std::string& extra) const {
+  std::vector<double> out;
+  out.reserve(points.size());
+  send_chunks(method, "points", point_texts(points), extra,
+              [&](const std::string& line, long long id, std::size_t n) {
+                if (parse_plain_batch(line, id, key, boolean, n, out)) return;
+                // An error, or a shape the direct reader does not know: the general reader decides.
+                json r = result_of(line, method, id);
+                const json& values = r.at(key);
+                if (!values.is_array() || values.size() != n)
+                  throw RemoteError(0,
+                                    "helio server: " + method + " batch reply has the wrong size");
+                for (const auto& v : values)
+                  out.push_back(boolean ? (v.get<bool>() ? 1.0 : 0.0) : as_double(v));
+              });
   return out;
 }
 
@@ -298,13 +336,41 @@ std::vector<bool> RemoteEnvironment::sunlit_batch(const std::vector<Eigen::Vecto
   return std::vector<bool>(v.begin(), v.end());
 }
 
-std::vector<bool> RemoteEnvironment::occupied_batch(const std::vector<Eigen::Vector3d>& points) const {
-  const std::vector<double> v = batch_values("occupied", "occupied", true, points, "");
-  return std::vector<bool>(v.begin(), v.end());
+std::vector<shadow::Occupancy> RemoteEnvironment::occupancy_batch(
+    const std::vector<Eigen::Vector3d>& points) const {
+  std::vector<shadow::Occupancy> out;
+  out.reserve(points.size());
+  send_chunks("occupancy", "points", point_texts(points), "",
+              [&](const std::string& line, long long id, std::size_t n) {
+                const json r = result_of(line, "occupancy", id);
+                const json& values = r.at("occupancy");
+                if (!values.is_array() || values.size() != n)
+                  throw RemoteError(0, "helio server: occupancy batch reply has the wrong size");
+                for (const auto& v : values) out.push_back(occupancy_of(v));
+              });
+  return out;
 }
 
 std::vector<double> RemoteEnvironment::clearance_batch(const std::vector<Eigen::Vector3d>& points) const {
   return batch_values("clearance", "clearance_m", false, points, "");
+}
+
+std::vector<double> RemoteEnvironment::solar_power_batch(const std::vector<shadow::Pose>& poses,
+                                                         shadow::UtcTime t) const {
+  std::vector<std::string> items;
+  items.reserve(poses.size());
+  for (const auto& pose : poses) items.push_back(pose_json(pose).dump());
+  std::vector<double> out;
+  out.reserve(poses.size());
+  send_chunks("solar_power", "poses", items, "\"time\":" + time_to_json(t).dump() + ",",
+              [&](const std::string& line, long long id, std::size_t n) {
+                const json r = result_of(line, "solar_power", id);
+                const json& values = r.at("power_w");
+                if (!values.is_array() || values.size() != n)
+                  throw RemoteError(0, "helio server: solar_power batch reply has the wrong size");
+                for (const auto& v : values) out.push_back(as_double(v));
+              });
+  return out;
 }
 
 }  // namespace helio::server

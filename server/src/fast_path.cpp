@@ -263,9 +263,11 @@ std::optional<std::string> fast_reply(std::string_view line, const shadow::Envir
           out += lit[i] ? "true" : "false";
         }
       } else {
-        for (std::size_t i = 0; i < pts.size(); ++i) {
+        const std::vector<bool> occ = env.occupied_batch(pts);
+        if (occ.size() != pts.size()) return std::nullopt;
+        for (std::size_t i = 0; i < occ.size(); ++i) {
           if (i) out += ',';
-          out += env.occupied(pts[i]) ? "true" : "false";
+          out += occ[i] ? "true" : "false";
         }
       }
       out += ']';

@@ -186,8 +186,21 @@ json limits_json(const Limits& l) {
           {"max_queued_jobs", l.max_queued_jobs}};
 }
 
-const char* const kMethods[] = {"hello",  "info",    "sun",           "occupied", "clearance",
-                                "sunlit", "solar_power", "raycast", "shadow_volume", "plan"};
+const char* const kMethods[] = {"hello",     "info",          "sun",    "occupied",
+                                "occupancy", "clearance",     "sunlit", "solar_power",
+                                "raycast",   "shadow_volume", "plan"};
+
+/// Poses per solar_power_batch call of a `solar_power` batch request; the time limit is
+/// checked between chunks (64 poses: well under a second on a city with exact shadows).
+constexpr std::size_t kPoseChunk = 64;
+
+/// An environment batch answer, checked to hold one value per input.
+template <class Vector>
+Vector sized(Vector v, std::size_t n) {
+  if (v.size() != n)
+    throw RequestError{error_code::kInternalError, "environment returned a wrong batch size"};
+  return v;
+}
 
 [[noreturn]] void unavailable(std::string message) {
   throw RequestError{error_code::kUnavailable, std::move(message)};
@@ -489,7 +502,7 @@ Dispatcher::Prepared Dispatcher::prepare_general(std::string_view line, Session&
     // clearance too while its distance map is still being built (up to ~30 s on Berlin at
     // start-up): answered on a worker, so it cannot hold an I/O thread that long.
     if (is_slow_method(method) || (method == "solar_power" && params.contains("poses")) ||
-        (method == "clearance" && !env_.clearance_ready()))
+        (method == "clearance" && services_.clearance_ready && !services_.clearance_ready()))
       return {{}, std::move(call)};
     return {compute(*call, token_.empty() || session.authenticated, RequestBudget{}), nullptr};
   } catch (const std::bad_alloc&) {
@@ -557,19 +570,29 @@ Dispatcher::Outcome Dispatcher::compute(const SlowCall& call, bool authenticated
       const bool batch = points_param(params, limits_.max_batch_points, pts);
       const bool occ = method == "occupied";
       json values = json::array();
-      for (const auto& p : pts) values.push_back(occ ? json(env_.occupied(p)) : number(env_.clearance(p)));
+      if (occ) {
+        for (const bool b : sized(env_.occupied_batch(pts), pts.size())) values.push_back(b);
+      } else {
+        for (const double d : sized(env_.clearance_batch(pts), pts.size()))
+          values.push_back(number(d));
+      }
       result = {{occ ? "occupied" : "clearance_m", batch ? values : values[0]}};
+    } else if (method == "occupancy") {
+      check_keys(params, {"point", "points"});
+      std::vector<Eigen::Vector3d> pts;
+      const bool batch = points_param(params, limits_.max_batch_points, pts);
+      json values = json::array();
+      for (const shadow::Occupancy o : sized(env_.occupancy_batch(pts), pts.size()))
+        values.push_back(shadow::to_string(o));
+      result = {{"occupancy", batch ? values : values[0]}};
     } else if (method == "sunlit") {
       check_keys(params, {"point", "points", "time"});
       std::vector<Eigen::Vector3d> pts;
       const bool batch = points_param(params, limits_.max_batch_points, pts);
       const shadow::UtcTime t = time_param(params);
       if (batch) {
-        const std::vector<bool> lit = env_.sunlit_batch(pts, t);
-        if (lit.size() != pts.size())
-          throw RequestError{error_code::kInternalError, "environment returned a wrong batch size"};
         json values = json::array();
-        for (const bool b : lit) values.push_back(b);
+        for (const bool b : sized(env_.sunlit_batch(pts, t), pts.size())) values.push_back(b);
         result = {{"sunlit", values}};
       } else {
         result = {{"sunlit", env_.sunlit(pts[0], t)}};
@@ -590,10 +613,15 @@ Dispatcher::Outcome Dispatcher::compute(const SlowCall& call, bool authenticated
         poses.reserve(arr.size());
         for (std::size_t i = 0; i < arr.size(); ++i)
           poses.push_back(pose_param(arr[i], "params.poses[" + std::to_string(i) + "]"));
+        // In chunks, so that the time limit is checked between them.
         json values = json::array();
-        for (std::size_t i = 0; i < poses.size(); ++i) {
-          if (i % 64 == 0 && budget.expired()) time_limit(time_limit_message(method));
-          values.push_back(number(env_.solar_power(poses[i], t)));
+        for (std::size_t begin = 0; begin < poses.size(); begin += kPoseChunk) {
+          if (budget.expired()) time_limit(time_limit_message(method));
+          const std::size_t end = std::min(poses.size(), begin + kPoseChunk);
+          const std::vector<shadow::Pose> chunk(poses.begin() + std::ptrdiff_t(begin),
+                                                poses.begin() + std::ptrdiff_t(end));
+          for (const double w : sized(env_.solar_power_batch(chunk, t), chunk.size()))
+            values.push_back(number(w));
         }
         result = {{"power_w", values}};
       }

@@ -42,8 +42,16 @@ LocalEnvironment::~LocalEnvironment() = default;
 
 Eigen::AlignedBox3d LocalEnvironment::bounds() const { return bundle_->occupancy->bounds(); }
 
-bool LocalEnvironment::occupied(const Eigen::Vector3d& p) const {
-  return bundle_->occupancy->blocked(p);
+Occupancy LocalEnvironment::occupancy(const Eigen::Vector3d& p) const {
+  switch (bundle_->occupancy->state(p)) {
+    case mapping::CellState::kFree:
+      return Occupancy::free;
+    case mapping::CellState::kOccupied:
+      return Occupancy::occupied;
+    case mapping::CellState::kUnknown:
+      return Occupancy::unknown;
+  }
+  return Occupancy::unknown;
 }
 
 const mapping::ClearanceMap& LocalEnvironment::clearance_map() const {
@@ -130,6 +138,23 @@ double LocalEnvironment::solar_power(const Pose& pose, UtcTime t) const {
   if (!lit) return 0.0;
   const double altitude_m = bundle_->metadata.origin.h_m + pose.position.z();
   return shadow::solar_power(opt_.solar, pose, s, lit, altitude_m);
+}
+
+std::vector<double> LocalEnvironment::solar_power_batch(const std::vector<Pose>& poses,
+                                                        UtcTime t) const {
+  std::vector<double> out(poses.size(), 0.0);
+  const SunPosition s = sun(t);
+  if (!s.above_horizon()) return out;
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(poses.size());
+  for (const auto& pose : poses) points.push_back(pose.position);
+  const std::vector<bool> lit = sunlit_batch(points, t);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (!lit[i]) continue;
+    const double altitude_m = bundle_->metadata.origin.h_m + poses[i].position.z();
+    out[i] = shadow::solar_power(opt_.solar, poses[i], s, true, altitude_m);
+  }
+  return out;
 }
 
 }  // namespace helio::shadow

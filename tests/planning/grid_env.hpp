@@ -45,9 +45,10 @@ class GridEnv final : public shadow::Environment {
     return {Eigen::Vector3d(0, 0, z0_ - r_ / 2),
             Eigen::Vector3d(nx_ * r_, ny_ * r_, z0_ + (nz_ - 1) * r_ + r_ / 2)};
   }
-  bool occupied(const Eigen::Vector3d& p) const override {
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
     const int c = cell(p);
-    return c < 0 || occ_[c] != 0;
+    if (c < 0) return shadow::Occupancy::unknown;
+    return occ_[c] != 0 ? shadow::Occupancy::occupied : shadow::Occupancy::free;
   }
   double clearance(const Eigen::Vector3d& p) const override { return occupied(p) ? 0 : 1e9; }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {

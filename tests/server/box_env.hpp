@@ -75,9 +75,10 @@ class BoxEnv final : public shadow::Environment {
   Eigen::AlignedBox3d bounds() const override {
     return {Eigen::Vector3d(-50, -50, 0), Eigen::Vector3d(50, 50, 60)};
   }
-  bool occupied(const Eigen::Vector3d& p) const override {
-    if (!bounds().contains(p)) return true;
-    return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    if (!bounds().contains(p)) return shadow::Occupancy::unknown;
+    const bool in_box = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    return in_box ? shadow::Occupancy::occupied : shadow::Occupancy::free;
   }
   double clearance(const Eigen::Vector3d& p) const override {
     if (occupied(p)) return 0;

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -30,10 +31,10 @@ using test::BoxEnv;
 class RecordingEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  bool occupied(const Eigen::Vector3d& p) const override {
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
     std::lock_guard l(m_);
     seen_.push_back(p);
-    return box_.occupied(p);
+    return box_.occupancy(p);
   }
   double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override { return box_.sunlit(p, t); }
@@ -144,6 +145,102 @@ void check_batches(const ServerOptions& options) {
 }
 
 TEST(RemoteBatches, OneRequestPerBatch) { check_batches(ServerOptions{}); }
+
+/// BoxEnv that counts the server's calls of each batch form: the server answers a batch
+/// request with one such call (solar_power: one per 64 poses), so calls count requests.
+class BatchCountingEnv final : public shadow::Environment {
+ public:
+  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
+  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return box_.sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return box_.solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
+  std::vector<shadow::Occupancy> occupancy_batch(
+      const std::vector<Eigen::Vector3d>& p) const override {
+    ++occupancy_calls;
+    return Environment::occupancy_batch(p);
+  }
+  std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& p) const override {
+    ++clearance_calls;
+    return Environment::clearance_batch(p);
+  }
+  std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& p,
+                                 shadow::UtcTime t) const override {
+    ++sunlit_calls;
+    return Environment::sunlit_batch(p, t);
+  }
+  std::vector<double> solar_power_batch(const std::vector<shadow::Pose>& p,
+                                        shadow::UtcTime t) const override {
+    ++solar_calls;
+    return Environment::solar_power_batch(p, t);
+  }
+  mutable std::atomic<int> occupancy_calls{0}, clearance_calls{0}, sunlit_calls{0}, solar_calls{0};
+  const BoxEnv& box() const { return box_; }
+
+ private:
+  BoxEnv box_;
+};
+
+/// Requests each batch method of RemoteEnvironment sends for 1000 points / 60 poses, when the
+/// server takes at most max_batch points per request; answers checked against BoxEnv.
+void count_requests(std::size_t max_batch, int point_requests, int pose_requests) {
+  BatchCountingEnv env;
+  ServerOptions o;
+  o.threads = 1;
+  o.workers = 1;
+  o.limits.max_batch_points = max_batch;
+  Server server(env, o);
+  const auto port = server.listen_tcp("127.0.0.1", 0);
+  server.start();
+  const RemoteEnvironment remote("127.0.0.1:" + std::to_string(port));
+  const std::vector<Eigen::Vector3d> pts = awkward_points(1000);
+  const shadow::UtcTime noon = shadow::parse_iso8601("2024-06-21T11:00:00Z");
+  std::vector<shadow::Pose> poses(60);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i].position = Eigen::Vector3d(-40.0 + double(i), 5.0, 10.0 + double(i % 7));
+    poses[i].heading_rad = 0.1 * double(i);
+  }
+  const auto occupancy = remote.occupancy_batch(pts);
+  EXPECT_EQ(env.occupancy_calls.exchange(0), point_requests);
+  const auto occupied = remote.occupied_batch(pts);  // from occupancy_batch
+  EXPECT_EQ(env.occupancy_calls.exchange(0), point_requests);
+  const auto clearance = remote.clearance_batch(pts);
+  EXPECT_EQ(env.clearance_calls.load(), point_requests);
+  const auto lit = remote.sunlit_batch(pts, noon);
+  EXPECT_EQ(env.sunlit_calls.load(), point_requests);
+  const auto power = remote.solar_power_batch(poses, noon);
+  EXPECT_EQ(env.solar_calls.load(), pose_requests);
+  ASSERT_EQ(occupancy.size(), pts.size());
+  ASSERT_EQ(power.size(), poses.size());
+  std::size_t unknown = 0, lit_power = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(occupancy[i], env.box().occupancy(pts[i])) << i;
+    EXPECT_EQ(occupied[i], env.box().occupied(pts[i])) << i;
+    EXPECT_EQ(clearance[i], env.box().clearance(pts[i])) << i;
+    EXPECT_EQ(lit[i], env.box().sunlit(pts[i], noon)) << i;
+    unknown += occupancy[i] == shadow::Occupancy::unknown;
+  }
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_EQ(power[i], env.box().solar_power(poses[i], noon)) << i;
+    lit_power += power[i] > 0;
+  }
+  EXPECT_GT(unknown, 0u);  // awkward_points reaches outside the box: the third state occurs
+  EXPECT_GT(lit_power, 0u);
+  server.stop();
+  server.wait();
+}
+
+TEST(RemoteBatches, EveryBatchFormIsOneRequest) { count_requests(100000, 1, 1); }
+
+TEST(RemoteBatches, EveryBatchFormSplitsOnlyAtTheServersLimit) {
+  count_requests(97, 11, 1);  // 1000 points: 10 x 97 + 30; 60 poses fit one request
+  count_requests(25, 40, 3);  // 1000 points: 40 x 25; 60 poses: 25 + 25 + 10
+}
 
 TEST(RemoteBatches, SplitByPointCount) {
   ServerOptions o;

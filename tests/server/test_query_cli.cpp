@@ -1,6 +1,6 @@
 // `helio query BUNDLE METHOD ...` end to end: a box imported with `helio import`, then the
-// raycast, occupied and shadow_volume methods from the command line, checked against hand
-// geometry, and bad invocations checked for exit code 2 and a message naming the problem.
+// raycast, occupied, occupancy and shadow_volume methods from the command line, checked against
+// hand geometry, and bad invocations checked for exit code 2 and a message naming the problem.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -83,6 +83,15 @@ TEST_F(QueryCli, OccupiedInsideAndOutsideTheBox) {
   ASSERT_EQ(occ.size(), 2u);
   EXPECT_TRUE(occ[0].get<bool>());
   EXPECT_FALSE(occ[1].get<bool>());
+}
+
+TEST_F(QueryCli, OccupancyHasThreeStates) {
+  // In the box, in the air beside it, far outside the mapped volume.
+  const CliRun r =
+      run_cli("query " + bundle() + " occupancy 10.5 5.5 7.5 30.5 5.5 7.5 5000 5 7.5 --json", dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out).at("occupancy"),
+            nlohmann::json({"occupied", "free", "unknown"}));
 }
 
 TEST_F(QueryCli, ShadowVolumeOfTheBoxIsTheClosedForm) {

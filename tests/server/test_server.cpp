@@ -91,6 +91,12 @@ TEST(Server, HandValuesOfEveryMethod) {
   EXPECT_EQ(result(req(2, "occupied", {{"point", {0, 0, 10}}}))["occupied"], false);
   EXPECT_EQ(result(req(3, "occupied", {{"points", {{0, 0, -1}, {100, 0, 10}, {-40, 40, 59}}}}))["occupied"],
             json({true, true, false}));
+  // The three states: box, free air, outside the mapped volume (below the ground: z < 0).
+  EXPECT_EQ(result(req(30, "occupancy", {{"point", {15, 15, 10}}}))["occupancy"], "occupied");
+  EXPECT_EQ(
+      result(req(31, "occupancy",
+                 {{"points", {{0, 0, 10}, {15, 15, 10}, {100, 0, 10}, {0, 0, -1}}}}))["occupancy"],
+      json({"free", "occupied", "unknown", "unknown"}));
   // (0,0,10): ground 10 m below; box corner edge at (10,10,10) is sqrt(200) = 14.14 m: 10.
   // (0,15,40): ground 40 m; box top edge (10,15,30) is sqrt(10^2 + 10^2) = 14.1421356 m.
   const json cl = result(req(4, "clearance", {{"points", {{0, 0, 10}, {0, 15, 40}, {15, 15, 5}}}}))["clearance_m"];
@@ -176,12 +182,20 @@ TEST(Server, MalformedRequestsGetErrorsAndTheConnectionStaysUsable) {
       // 1e999 overflows a double: the JSON parser refuses the whole line.
       {R"({"id":10,"method":"occupied","params":{"point":[1e999,2,3]}})", ec::kParseError, nullptr},
       {R"({"id":10,"method":"occupied","params":{"point":[null,2,3]}})", ec::kInvalidParams, 10},
-      {R"({"id":11,"method":"occupied","params":{"point":[1,2,3],"points":[]}})", ec::kInvalidParams, 11},
-      {R"({"id":12,"method":"occupied","params":{"points":[[1,2,3],[4,5]]}})", ec::kInvalidParams, 12},
+      {R"({"id":11,"method":"occupied","params":{"point":[1,2,3],"points":[]}})",
+       ec::kInvalidParams, 11},
+      {R"({"id":12,"method":"occupied","params":{"points":[[1,2,3],[4,5]]}})", ec::kInvalidParams,
+       12},
       {R"({"id":13,"method":"sunlit","params":{"point":[1,2,3]}})", ec::kInvalidParams, 13},
-      {R"({"id":14,"method":"sun","params":{"time":"2024-06-21T11:00:00"}})", ec::kInvalidParams, 14},
+      {R"({"id":13,"method":"occupancy","params":{"point":[1,2,3],"points":[]}})",
+       ec::kInvalidParams, 13},
+      {R"({"id":13,"method":"occupancy","params":{"point":[1,2,3],"time":0}})", ec::kInvalidParams,
+       13},
+      {R"({"id":14,"method":"sun","params":{"time":"2024-06-21T11:00:00"}})", ec::kInvalidParams,
+       14},
       {R"({"id":15,"method":"sun","params":{"time":true}})", ec::kInvalidParams, 15},
-      {R"({"id":16,"method":"sun","params":{"time":"2024-06-21T11:00:00Z","extra":1}})", ec::kInvalidParams, 16},
+      {R"({"id":16,"method":"sun","params":{"time":"2024-06-21T11:00:00Z","extra":1}})",
+       ec::kInvalidParams, 16},
       {R"({"id":17,"method":"solar_power","params":{"pose":{"heading_deg":1},"time":"2024-06-21T11:00:00Z"}})",
        ec::kInvalidParams, 17},
       {R"({"id":18,"method":"solar_power","params":{"pose":{"position":[0,0,5],"heading_deg":1,"heading_rad":1},"time":0}})",

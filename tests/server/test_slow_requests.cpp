@@ -46,7 +46,7 @@ const char* const kNoon = "2024-06-21T11:00:00Z";  // sun high in the south at 1
 class SunGatedEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  bool occupied(const Eigen::Vector3d& p) const override { return box_.occupied(p); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
   double clearance(const Eigen::Vector3d& p) const override {
     if (!clearance_ready_) {
       hold();
@@ -54,7 +54,8 @@ class SunGatedEnv final : public shadow::Environment {
     }
     return box_.clearance(p);
   }
-  bool clearance_ready() const override { return clearance_ready_; }
+  /// What the server is told through CityServices::clearance_ready.
+  bool clearance_ready() const { return clearance_ready_; }
   void clearance_unready() { clearance_ready_ = false; }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override { return box_.sunlit(p, t); }
   double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
@@ -81,8 +82,10 @@ class SunGatedEnv final : public shadow::Environment {
 
 /// A running server over the box city with two workers unless `o` says otherwise.
 struct SlowServer : test::RunningServer {
-  SlowServer(const shadow::Environment& env, ServerOptions o)
-      : RunningServer(env, two_workers(o), CityServices{test::box_city()}) {}
+  SlowServer(const shadow::Environment& env, ServerOptions o,
+             std::function<bool()> clearance_ready = {})
+      : RunningServer(env, two_workers(o),
+                      CityServices{test::box_city(), std::move(clearance_ready)}) {}
   static ServerOptions two_workers(ServerOptions o) {
     if (o.workers == 0) o.workers = 2;
     return o;
@@ -408,14 +411,15 @@ TEST(SlowRequests, DispatcherHandleAppliesTheLimitInProcess) {
 }
 
 // Before the clearance map exists, a clearance request would wait for it (tens of seconds on a
-// city): it then goes to a worker, so even the only I/O thread keeps answering others.
+// city): it then goes to a worker, so even the only I/O thread keeps answering others. The
+// server learns that through CityServices::clearance_ready (the Environment does not say).
 TEST(SlowRequests, ClearanceWaitingForItsMapRunsOffTheIoThread) {
   SunGatedEnv env;
   env.clearance_unready();
   ServerOptions o = with_limit(60);
   o.threads = 1;
   o.workers = 1;
-  SlowServer s(env, o);
+  SlowServer s(env, o, [&env] { return env.clearance_ready(); });
   LineClient waiting(s.port, 30.0), other(s.port, 30.0);
   env.close_gate();
   const Eigen::Vector3d p(0, 0, 10);

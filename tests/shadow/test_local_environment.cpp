@@ -9,6 +9,7 @@
 #include "helio/shadow/time.hpp"
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 #include <cmath>
 #include <filesystem>
@@ -93,6 +94,29 @@ TEST(LocalEnvironment, OccupiedAgreesWithOccupancyMapAndTheBox) {
   EXPECT_FALSE(env.occupied({-5, 5, 15}));
   EXPECT_FALSE(env.occupied({10, 15, 40}));
   EXPECT_TRUE(env.occupied({10, 5, 1000}));  // outside the mapped volume
+}
+
+// The three states come from the OctoMap tree's nodes: an occupied node, a free node, and a
+// point inside the mapped box where the tree has no node (never observed) is unknown.
+TEST(LocalEnvironment, OccupancyIsTheTreesNodeState) {
+  auto tree = std::make_shared<octomap::OcTree>(1.0);
+  tree->updateNode(octomap::point3d(0.5f, 0.5f, 0.5f), true);
+  tree->updateNode(octomap::point3d(3.5f, 3.5f, 3.5f), false);
+  auto bundle = std::make_shared<mapping::CityBundle>();
+  bundle->occupancy = std::make_shared<mapping::OccupancyMap>(tree);
+  bundle->metadata.origin = {52.5, 13.4, 35.0};
+  LocalEnvironmentOptions o;
+  o.fixed_sun_enu = Eigen::Vector3d(0, 0, 1);
+  const LocalEnvironment env(bundle, o);
+  ASSERT_TRUE(env.bounds().contains(Eigen::Vector3d(1.5, 2.5, 2.5)));  // the two cells' box
+  EXPECT_EQ(env.occupancy({0.5, 0.5, 0.5}), Occupancy::occupied);
+  EXPECT_EQ(env.occupancy({3.5, 3.5, 3.5}), Occupancy::free);
+  EXPECT_EQ(env.occupancy({1.5, 2.5, 2.5}), Occupancy::unknown);  // inside, no node
+  EXPECT_EQ(env.occupancy({9.5, 9.5, 9.5}), Occupancy::unknown);  // outside the box
+  EXPECT_FALSE(env.occupied({3.5, 3.5, 3.5}));
+  EXPECT_TRUE(env.occupied({1.5, 2.5, 2.5}));  // unknown is not free
+  EXPECT_EQ(env.occupancy_batch({{0.5, 0.5, 0.5}, {3.5, 3.5, 3.5}, {1.5, 2.5, 2.5}}),
+            std::vector<Occupancy>({Occupancy::occupied, Occupancy::free, Occupancy::unknown}));
 }
 
 TEST(LocalEnvironment, ClearanceNearTheBox) {

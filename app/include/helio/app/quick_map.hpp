@@ -32,7 +32,8 @@ class VoxelGridEnvironment final : public shadow::Environment {
   std::size_t occupied_cells() const { return occupied_list_.size(); }
 
   Eigen::AlignedBox3d bounds() const override;
-  bool occupied(const Eigen::Vector3d& p) const override;
+  /// The cell's state inside the grid; outside it unknown (the file says nothing there).
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override;
   /// Distance to the nearest occupied cell centre or the map's faces, metres (brute force,
   /// O(occupied cells) per call: meant for small maps).
   double clearance(const Eigen::Vector3d& p) const override;

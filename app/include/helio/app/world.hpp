@@ -66,8 +66,11 @@ struct World {
   std::shared_ptr<const shadow::LocalEnvironment> env;
   server::BundleInfo info;  ///< What the server's info method answers.
   std::string note;         ///< Where the world came from (for humans).
-  /// Mesh and origin for the server's raycast, shadow_volume and plan.
-  server::CityServices services() const { return server::CityServices{bundle}; }
+  /// Mesh and origin for the server's raycast, shadow_volume and plan; whether the
+  /// environment's clearance map is built yet (so the server knows when clearance is slow).
+  server::CityServices services() const {
+    return server::CityServices{bundle, [e = env] { return !e || e->clearance_ready(); }};
+  }
 };
 
 /// The policy above: options of the LocalEnvironment over a map with bounds `map_bounds`,

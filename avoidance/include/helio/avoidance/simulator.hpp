@@ -85,7 +85,9 @@ struct SimResult {
   double battery_final_j = 0;
   double battery_min_j = 0;
   int replans = 0, avoidance_switches = 0;
-  long steps_outside_map = 0;    ///< Steps flown outside the mapped box (not collisions).
+  /// Steps where the map is unknown (Occupancy::unknown: outside the mapped volume); no
+  /// building is known there, so they are not collisions.
+  long steps_outside_map = 0;
   long map_guard_steps = 0;      ///< Steps in which the hybrid map guard turned the vehicle.
   double velocity_error_rms_mps = 0;  ///< Tracked vs true obstacle velocity (confirmed tracks).
   double velocity_error_max_mps = 0;

@@ -29,7 +29,8 @@ struct PrismSceneConfig {
   double panel_efficiency = 0.2, panel_area_m2 = 0.3, solar_density_w_m2 = 380;
 };
 
-/// Environment over a PrismSceneConfig. Ground is bounds.min().z; outside bounds is occupied.
+/// Environment over a PrismSceneConfig. Ground is bounds.min().z; outside bounds is unknown
+/// (below the ground occupied), so occupied() there.
 class PrismScene final : public shadow::Environment {
  public:
   explicit PrismScene(PrismSceneConfig config);
@@ -37,8 +38,9 @@ class PrismScene final : public shadow::Environment {
   const PrismSceneConfig& config() const { return cfg_; }
 
   Eigen::AlignedBox3d bounds() const override { return cfg_.bounds; }
-  /// Inside a closed prism box, below ground or outside bounds.
-  bool occupied(const Eigen::Vector3d& p) const override;
+  /// Occupied inside a closed prism box or below the ground (under the bounds' footprint);
+  /// unknown elsewhere outside bounds; free otherwise.
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override;
   /// Euclidean distance to the nearest prism, the ground or a side/top face of the bounds.
   double clearance(const Eigen::Vector3d& p) const override;
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override;

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -40,16 +41,21 @@ class RemoteEnvironment final : public shadow::Environment {
   RemoteEnvironment& operator=(const RemoteEnvironment&) = delete;
 
   Eigen::AlignedBox3d bounds() const override { return bounds_; }
-  bool occupied(const Eigen::Vector3d& p) const override;
+  /// `occupancy` request (occupied() and occupied_batch() come from it).
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override;
   double clearance(const Eigen::Vector3d& p) const override;
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override;
   double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override;
   shadow::SunPosition sun(shadow::UtcTime t) const override;
-  /// `sunlit` requests with "points", split to respect the server's batch and size limits.
+  // Batch forms: one request per batch ("points" / "poses"), split only where the batch
+  // exceeds the server's max_batch_points or max_request_bytes (from its hello).
+  std::vector<shadow::Occupancy> occupancy_batch(
+      const std::vector<Eigen::Vector3d>& points) const override;
+  std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& points) const override;
   std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                  shadow::UtcTime t) const override;
-  std::vector<bool> occupied_batch(const std::vector<Eigen::Vector3d>& points) const;
-  std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& points) const;
+  std::vector<double> solar_power_batch(const std::vector<shadow::Pose>& poses,
+                                        shadow::UtcTime t) const override;
 
   /// Sends one request and returns its "result"; throws RemoteError for an error reply.
   nlohmann::json call(const std::string& method, const nlohmann::json& params = nlohmann::json::object()) const;
@@ -63,6 +69,13 @@ class RemoteEnvironment final : public shadow::Environment {
   std::vector<double> batch_values(const std::string& method, const char* key, bool boolean,
                                    const std::vector<Eigen::Vector3d>& points,
                                    const std::string& extra) const;
+  /// Reads one chunk's reply line: (line, request id, number of items in the chunk).
+  using ChunkReader = std::function<void(const std::string&, long long, std::size_t)>;
+  /// Sends `items` (JSON texts of points or poses) as params `key`, in as few requests as the
+  /// server's limits allow, each reply handed to `read` before the next request is sent.
+  void send_chunks(const std::string& method, const char* key,
+                   const std::vector<std::string>& items, const std::string& extra,
+                   const ChunkReader& read) const;
   nlohmann::json result_of(const std::string& line, const std::string& method, long long id) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;

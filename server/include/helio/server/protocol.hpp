@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -105,6 +106,10 @@ class Raycaster;
 struct CityServices {
   /// Mesh (raycast, shadow_volume), building ids and origin (plan with geographic points).
   std::shared_ptr<const mapping::CityBundle> bundle;
+  /// False while answering `clearance` would first build the clearance map (seconds on a
+  /// city): such requests then run on a worker, not on an I/O thread. Empty: always ready.
+  /// app sets it from LocalEnvironment::clearance_ready.
+  std::function<bool()> clearance_ready;
 };
 
 /// Compares two strings in time that depends only on their lengths (for tokens).

@@ -1,8 +1,9 @@
 // The environment interface: what planning and avoidance see of the city.
 //
-// One implementation runs in-process over a city bundle and its shadow atlas
-// (LocalEnvironment); another is the socket client in server/. Both must give the same
-// answers: tests/shadow and tests/server apply one conformance test to each.
+// Implementations: LocalEnvironment (in-process over a city bundle and its shadow atlas),
+// server::RemoteEnvironment (the socket client, docs/protocol.md), app::VoxelGridEnvironment
+// (MovingAI maps) and the test environments. tests/app/test_environment_conformance.cpp runs
+// one conformance test against the first three: same answers local and remote.
 #pragma once
 
 #include "helio/shadow/time.hpp"
@@ -32,19 +33,35 @@ struct Pose {
   double pitch_rad = 0;
 };
 
+/// What the map knows about a point (OctoMap's three node states).
+enum class Occupancy {
+  free,      ///< Mapped and empty: air.
+  occupied,  ///< Mapped and solid: a building, the ground or below it.
+  unknown,   ///< Not mapped: outside the mapped volume, or a cell the map never observed.
+};
+
+/// "free", "occupied" or "unknown" (the protocol's words, docs/protocol.md).
+const char* to_string(Occupancy o);
+
+/// The city as planners and avoidance see it. Single queries are pure virtual; every batch
+/// form defaults to a loop over its single query and returns one answer per input, in order,
+/// equal to that single query's answer (implementations override where they do better; the
+/// conformance test tests/app/test_environment_conformance.cpp checks the equality).
+/// All queries are const and may be called from several threads at once.
 class Environment {
  public:
   virtual ~Environment() = default;
 
-  /// The mapped volume, local ENU metres.
+  /// The mapped volume, local ENU metres. Outside it occupancy() is unknown.
   virtual Eigen::AlignedBox3d bounds() const = 0;
-  /// True inside a building, below ground, or outside the mapped volume.
-  virtual bool occupied(const Eigen::Vector3d& p) const = 0;
-  /// Distance to the nearest occupied cell, metres, capped at the implementation's maximum.
+  /// Free, occupied or unknown at p (outside bounds(): unknown).
+  virtual Occupancy occupancy(const Eigen::Vector3d& p) const = 0;
+  /// Not known to be free: occupied or unknown. A vehicle may only be where the map says
+  /// free, so planners treat unknown space as an obstacle; this is the only definition.
+  bool occupied(const Eigen::Vector3d& p) const { return occupancy(p) != Occupancy::free; }
+  /// Distance to the nearest obstacle, metres, capped at the implementation's maximum; 0
+  /// wherever occupied(p) (so unknown space has no clearance either).
   virtual double clearance(const Eigen::Vector3d& p) const = 0;
-  /// False while the first clearance() would still have to build its distance map (seconds on
-  /// a city); a server then answers clearance requests off its I/O threads. Default: true.
-  virtual bool clearance_ready() const { return true; }
   /// Direct sun reaches p at time t (false when the sun is below the horizon).
   virtual bool sunlit(const Eigen::Vector3d& p, UtcTime t) const = 0;
   /// Electrical power of the panels for a pose at time t, watts (0 in shadow).
@@ -52,14 +69,14 @@ class Environment {
   /// Sun position at the bundle's origin at time t.
   virtual SunPosition sun(UtcTime t) const = 0;
 
-  /// Batch form of sunlit; the default loops, implementations may do better.
+  // Batch forms: out[i] equals the single query at points[i] (poses[i]).
+  virtual std::vector<Occupancy> occupancy_batch(const std::vector<Eigen::Vector3d>& points) const;
+  /// From occupancy_batch, as occupied() is from occupancy().
+  std::vector<bool> occupied_batch(const std::vector<Eigen::Vector3d>& points) const;
+  virtual std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& points) const;
   virtual std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
-                                         UtcTime t) const {
-    std::vector<bool> out;
-    out.reserve(points.size());
-    for (const auto& p : points) out.push_back(sunlit(p, t));
-    return out;
-  }
+                                         UtcTime t) const;
+  virtual std::vector<double> solar_power_batch(const std::vector<Pose>& poses, UtcTime t) const;
 };
 
 }  // namespace helio::shadow

@@ -57,19 +57,24 @@ class LocalEnvironment final : public Environment {
 
   /// The occupancy map's mapped volume, local ENU metres.
   Eigen::AlignedBox3d bounds() const override;
-  /// OccupancyMap::blocked: building, below ground or outside the mapped volume.
-  bool occupied(const Eigen::Vector3d& p) const override;
+  /// OccupancyMap::state, the OctoMap tree's node at p: occupied or free; no node, or p
+  /// outside the mapped volume: unknown.
+  Occupancy occupancy(const Eigen::Vector3d& p) const override;
   /// ClearanceMap distance over the clearance box (capped); 0 outside the box.
   double clearance(const Eigen::Vector3d& p) const override;
-  /// True once the clearance map is built (by the first clearance() call).
-  bool clearance_ready() const override { return clearance_built_.load(std::memory_order_acquire); }
+  /// True once the clearance map is built (by the first clearance() call); until then a
+  /// clearance() may take seconds (a server asks this through CityServices::clearance_ready).
+  bool clearance_ready() const { return clearance_built_.load(std::memory_order_acquire); }
   /// Atlas answer (ShadowMode::atlas) or ExactShadow at sun(t).direction_enu.
   bool sunlit(const Eigen::Vector3d& p, UtcTime t) const override;
+  /// One atlas slot search and one sun position for the batch; the rest in one exact batch.
   std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                  UtcTime t) const override;
   /// shadow::solar_power(options.solar, pose, sun(t), sunlit(p, t), origin height + z), W;
   /// 0 when the sun is below the horizon or p is shaded.
   double solar_power(const Pose& pose, UtcTime t) const override;
+  /// One sun position and one sunlit_batch for all poses.
+  std::vector<double> solar_power_batch(const std::vector<Pose>& poses, UtcTime t) const override;
   /// Sun at the bundle origin: fixed sun, SunCache inside its window, else ERFA.
   SunPosition sun(UtcTime t) const override;
 
