@@ -250,14 +250,14 @@ bool parse_plain_batch(std::string_view line, long long id, std::string_view key
 
 }  // namespace
 
-void RemoteEnvironment::send_chunks(const std::string& method, const char* key,
-                                    const std::vector<std::string>& items, const std::string& extra,
+void RemoteEnvironment::send_chunks(const std::string& method, const char* key, std::size_t count,
+                                    const std::string& extra, const ItemWriter& write_item,
                                     const ChunkReader& read) const {
   // Chunks respect both server limits: items per request and bytes per request line.
   const std::size_t byte_budget = max_request_bytes_ > 8192 ? max_request_bytes_ - 4096 : max_request_bytes_ / 2;
   std::string request;
   std::size_t begin = 0;
-  while (begin < items.size()) {
+  while (begin < count) {
     std::lock_guard lock(mutex_);
     const long long id = impl_->next_id++;
     request.clear();
@@ -271,11 +271,14 @@ void RemoteEnvironment::send_chunks(const std::string& method, const char* key,
     request += key;
     request += "\":[";
     std::size_t end = begin;
-    while (end < items.size() && end - begin < max_batch_) {
-      const std::size_t add = items[end].size() + (end > begin ? 1 : 0);
-      if (end > begin && request.size() + add + 4 > byte_budget) break;
+    while (end < count && end - begin < max_batch_) {
+      const std::size_t mark = request.size();
       if (end > begin) request += ',';
-      request += items[end];
+      write_item(request, end);
+      if (end > begin && request.size() + 4 > byte_budget) {
+        request.resize(mark);  // this item starts the next request
+        break;
+      }
       ++end;
     }
     request += "]}}\n";
@@ -287,23 +290,15 @@ void RemoteEnvironment::send_chunks(const std::string& method, const char* key,
 
 namespace {
 
-/// "[x,y,z]" with the shortest round-tripping numbers.
-std::string point_text(const Eigen::Vector3d& p) {
-  std::string one = "[";
-  append_number(one, p.x());
-  one += ',';
-  append_number(one, p.y());
-  one += ',';
-  append_number(one, p.z());
-  one += ']';
-  return one;
-}
-
-std::vector<std::string> point_texts(const std::vector<Eigen::Vector3d>& points) {
-  std::vector<std::string> out;
-  out.reserve(points.size());
-  for (const auto& p : points) out.push_back(point_text(p));
-  return out;
+/// Appends "[x,y,z]" with the shortest round-tripping numbers.
+void append_point(std::string& out, const Eigen::Vector3d& p) {
+  out += '[';
+  append_number(out, p.x());
+  out += ',';
+  append_number(out, p.y());
+  out += ',';
+  append_number(out, p.z());
+  out += ']';
 }
 
 }  // namespace
@@ -314,18 +309,19 @@ std::vector<double> RemoteEnvironment::batch_values(const std::string& method, c
                                                     const std::string& extra) const {
   std::vector<double> out;
   out.reserve(points.size());
-  send_chunks(method, "points", point_texts(points), extra,
-              [&](const std::string& line, long long id, std::size_t n) {
-                if (parse_plain_batch(line, id, key, boolean, n, out)) return;
-                // An error, or a shape the direct reader does not know: the general reader decides.
-                json r = result_of(line, method, id);
-                const json& values = r.at(key);
-                if (!values.is_array() || values.size() != n)
-                  throw RemoteError(0,
-                                    "helio server: " + method + " batch reply has the wrong size");
-                for (const auto& v : values)
-                  out.push_back(boolean ? (v.get<bool>() ? 1.0 : 0.0) : as_double(v));
-              });
+  send_chunks(
+      method, "points", points.size(), extra,
+      [&](std::string& out, std::size_t i) { append_point(out, points[i]); },
+      [&](const std::string& line, long long id, std::size_t n) {
+        if (parse_plain_batch(line, id, key, boolean, n, out)) return;
+        // An error, or a shape the direct reader does not know: the general reader decides.
+        json r = result_of(line, method, id);
+        const json& values = r.at(key);
+        if (!values.is_array() || values.size() != n)
+          throw RemoteError(0, "helio server: " + method + " batch reply has the wrong size");
+        for (const auto& v : values)
+          out.push_back(boolean ? (v.get<bool>() ? 1.0 : 0.0) : as_double(v));
+      });
   return out;
 }
 
@@ -340,14 +336,16 @@ std::vector<shadow::Occupancy> RemoteEnvironment::occupancy_batch(
     const std::vector<Eigen::Vector3d>& points) const {
   std::vector<shadow::Occupancy> out;
   out.reserve(points.size());
-  send_chunks("occupancy", "points", point_texts(points), "",
-              [&](const std::string& line, long long id, std::size_t n) {
-                const json r = result_of(line, "occupancy", id);
-                const json& values = r.at("occupancy");
-                if (!values.is_array() || values.size() != n)
-                  throw RemoteError(0, "helio server: occupancy batch reply has the wrong size");
-                for (const auto& v : values) out.push_back(occupancy_of(v));
-              });
+  send_chunks(
+      "occupancy", "points", points.size(), "",
+      [&](std::string& out, std::size_t i) { append_point(out, points[i]); },
+      [&](const std::string& line, long long id, std::size_t n) {
+        const json r = result_of(line, "occupancy", id);
+        const json& values = r.at("occupancy");
+        if (!values.is_array() || values.size() != n)
+          throw RemoteError(0, "helio server: occupancy batch reply has the wrong size");
+        for (const auto& v : values) out.push_back(occupancy_of(v));
+      });
   return out;
 }
 
@@ -357,19 +355,18 @@ std::vector<double> RemoteEnvironment::clearance_batch(const std::vector<Eigen::
 
 std::vector<double> RemoteEnvironment::solar_power_batch(const std::vector<shadow::Pose>& poses,
                                                          shadow::UtcTime t) const {
-  std::vector<std::string> items;
-  items.reserve(poses.size());
-  for (const auto& pose : poses) items.push_back(pose_json(pose).dump());
   std::vector<double> out;
   out.reserve(poses.size());
-  send_chunks("solar_power", "poses", items, "\"time\":" + time_to_json(t).dump() + ",",
-              [&](const std::string& line, long long id, std::size_t n) {
-                const json r = result_of(line, "solar_power", id);
-                const json& values = r.at("power_w");
-                if (!values.is_array() || values.size() != n)
-                  throw RemoteError(0, "helio server: solar_power batch reply has the wrong size");
-                for (const auto& v : values) out.push_back(as_double(v));
-              });
+  send_chunks(
+      "solar_power", "poses", poses.size(), "\"time\":" + time_to_json(t).dump() + ",",
+      [&](std::string& text, std::size_t i) { text += pose_json(poses[i]).dump(); },
+      [&](const std::string& line, long long id, std::size_t n) {
+        const json r = result_of(line, "solar_power", id);
+        const json& values = r.at("power_w");
+        if (!values.is_array() || values.size() != n)
+          throw RemoteError(0, "helio server: solar_power batch reply has the wrong size");
+        for (const auto& v : values) out.push_back(as_double(v));
+      });
   return out;
 }
 

@@ -69,12 +69,15 @@ class RemoteEnvironment final : public shadow::Environment {
   std::vector<double> batch_values(const std::string& method, const char* key, bool boolean,
                                    const std::vector<Eigen::Vector3d>& points,
                                    const std::string& extra) const;
+  /// Appends item i (a point or a pose) as JSON text to the request.
+  using ItemWriter = std::function<void(std::string&, std::size_t)>;
   /// Reads one chunk's reply line: (line, request id, number of items in the chunk).
   using ChunkReader = std::function<void(const std::string&, long long, std::size_t)>;
-  /// Sends `items` (JSON texts of points or poses) as params `key`, in as few requests as the
-  /// server's limits allow, each reply handed to `read` before the next request is sent.
-  void send_chunks(const std::string& method, const char* key,
-                   const std::vector<std::string>& items, const std::string& extra,
+  /// Sends `count` items as params `key`, in as few requests as the server's limits allow
+  /// (max_batch_points items, max_request_bytes per line), each reply handed to `read` before
+  /// the next request is sent.
+  void send_chunks(const std::string& method, const char* key, std::size_t count,
+                   const std::string& extra, const ItemWriter& write_item,
                    const ChunkReader& read) const;
   nlohmann::json result_of(const std::string& line, const std::string& method, long long id) const;
   struct Impl;
