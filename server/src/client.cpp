@@ -198,6 +198,10 @@ void append_number(std::string& out, double v) {
     out += "null";
     return;
   }
+  if (v == 0 && std::signbit(v)) {
+    out += "-0.0";  // "-0" would reach nlohmann's reader (the general path) as the integer 0
+    return;
+  }
   char buf[32];
   const auto r = std::to_chars(buf, buf + sizeof buf, v);
   out.append(buf, r.ptr);
@@ -311,7 +315,7 @@ std::vector<double> RemoteEnvironment::batch_values(const std::string& method, c
   out.reserve(points.size());
   send_chunks(
       method, "points", points.size(), extra,
-      [&](std::string& out, std::size_t i) { append_point(out, points[i]); },
+      [&](std::string& text, std::size_t i) { append_point(text, points[i]); },
       [&](const std::string& line, long long id, std::size_t n) {
         if (parse_plain_batch(line, id, key, boolean, n, out)) return;
         // An error, or a shape the direct reader does not know: the general reader decides.
@@ -338,7 +342,7 @@ std::vector<shadow::Occupancy> RemoteEnvironment::occupancy_batch(
   out.reserve(points.size());
   send_chunks(
       "occupancy", "points", points.size(), "",
-      [&](std::string& out, std::size_t i) { append_point(out, points[i]); },
+      [&](std::string& text, std::size_t i) { append_point(text, points[i]); },
       [&](const std::string& line, long long id, std::size_t n) {
         const json r = result_of(line, "occupancy", id);
         const json& values = r.at("occupancy");
