@@ -42,13 +42,14 @@ double Recorder::truth(const Eigen::Vector3d& p, double t) {
   const shadow::Environment& env = *world_.env;
   double d_obs = std::numeric_limits<double>::infinity();
   for (const auto& o : sc_.obstacles) d_obs = std::min(d_obs, o.distance(p, t) - body);
-  // Outside the mapped box nothing is known (occupied() says true there): leaving the map is
-  // logged, not counted as a collision with a building.
-  const bool in_map = env.bounds().contains(p);
-  if (!in_map) ++r_.steps_outside_map;
-  const double d_bld = !in_map           ? std::numeric_limits<double>::infinity()
-                       : env.occupied(p) ? -body
-                                         : building_distance(world_, p, body) - body;
+  // Where the map knows nothing (outside it) there is no building to hit: a step there is
+  // logged, not counted as a collision.
+  const shadow::Occupancy state = env.occupancy(p);
+  if (state == shadow::Occupancy::unknown) ++r_.steps_outside_map;
+  const double d_bld = state == shadow::Occupancy::unknown ? std::numeric_limits<double>::infinity()
+                       : state == shadow::Occupancy::occupied
+                           ? -body
+                           : building_distance(world_, p, body) - body;
   const double nearest = std::min(d_obs, d_bld);
   r_.min_clearance_m = std::min(r_.min_clearance_m, nearest);
   r_.min_obstacle_distance_m = std::min(r_.min_obstacle_distance_m, d_obs);

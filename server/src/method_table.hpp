@@ -52,7 +52,7 @@ bool fast_occupied(const FastArgs& a, std::string& out);
 void handle_plan(CallContext& c);
 
 /// Whether a call of `method` with these params runs on the worker pool.
-bool runs_on_worker(const MethodSpec& method, const Args& args, const shadow::Environment& env);
+bool runs_on_worker(const MethodSpec& method, const Args& args, const CityServices& services);
 
 /// JSON helpers shared by the handlers. A double for a reply; non-finite values become null.
 nlohmann::json number(double v);

@@ -206,6 +206,8 @@ std::map<std::string, std::vector<Expected>> expected_failures() {
   e["sun"] = {{{{"time", kNight}}, {}, "above_horizon", false}};
   e["occupied"] = {{{{"point", {0, 0, 100}}}, {}, "occupied", true},  // outside the map
                    {{{"point", {15, 15, 10}}}, {}, "occupied", true}};
+  e["occupancy"] = {{{{"point", {0, 0, 100}}}, {}, "occupancy", "unknown"},  // outside the map
+                    {{{"point", {15, 15, 10}}}, {}, "occupancy", "occupied"}};
   e["clearance"] = {{{{"point", {15, 15, 10}}}, {}, "clearance_m", 0.0}};
   e["sunlit"] = {{{{"point", {0, 0, 45}}, {"time", kNight}}, {}, "sunlit", false}};
   e["solar_power"] = {
@@ -409,8 +411,9 @@ TEST(Conformance, ExpectedFailuresOfEveryMethodGiveTheirDocumentedOutcome) {
 class WallEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  bool occupied(const Eigen::Vector3d& p) const override {
-    return !bounds().contains(p) || std::abs(p.x()) <= 5.0;
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    if (!bounds().contains(p)) return shadow::Occupancy::unknown;
+    return std::abs(p.x()) <= 5.0 ? shadow::Occupancy::occupied : shadow::Occupancy::free;
   }
   double clearance(const Eigen::Vector3d& p) const override { return occupied(p) ? 0.0 : 1.0; }
   shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }

@@ -158,9 +158,9 @@ TEST(ServerLimits, APlanOverTheNodeLimitIsRefusedWithInvalidParams) {
 class CountingEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  bool occupied(const Eigen::Vector3d& p) const override {
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
     calls.fetch_add(1, std::memory_order_relaxed);
-    return box_.occupied(p);
+    return box_.occupancy(p);
   }
   double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
