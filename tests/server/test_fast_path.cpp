@@ -156,9 +156,7 @@ TEST(FastPath, NumbersAreReadAsStrtodReadsThem) {
 class AnyTimeEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
-    return box_.occupancy(p);
-  }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
   double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime) const override { return p.z() > 30; }
   double solar_power(const shadow::Pose&, shadow::UtcTime) const override { return 0; }

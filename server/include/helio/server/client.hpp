@@ -58,7 +58,8 @@ class RemoteEnvironment final : public shadow::Environment {
                                         shadow::UtcTime t) const override;
 
   /// Sends one request and returns its "result"; throws RemoteError for an error reply.
-  nlohmann::json call(const std::string& method, const nlohmann::json& params = nlohmann::json::object()) const;
+  nlohmann::json call(const std::string& method,
+                      const nlohmann::json& params = nlohmann::json::object()) const;
   /// The `hello` result.
   const nlohmann::json& server_hello() const { return hello_; }
 
