@@ -189,14 +189,61 @@ double RemoteEnvironment::solar_power(const shadow::Pose& pose, shadow::UtcTime 
       call("solar_power", {{"pose", pose_json(pose)}, {"time", time_to_json(t)}}).at("power_w"));
 }
 
-shadow::SunPosition RemoteEnvironment::sun(shadow::UtcTime t) const {
-  const json r = call("sun", {{"time", time_to_json(t)}});
+namespace {
+
+shadow::SunPosition sun_of(const json& r) {
   shadow::SunPosition s;
   s.azimuth_rad = as_double(r.at("azimuth_rad"));
   s.zenith_rad = as_double(r.at("zenith_rad"));
   s.apparent_zenith_rad = as_double(r.at("apparent_zenith_rad"));
   s.direction_enu = as_vec3(r.at("direction_enu"));
   return s;
+}
+
+/// Bytes of pipelined requests written before their replies are read: well under one server
+/// read (64 KiB), so the requests fit the kernel's socket buffers and neither side blocks
+/// writing while the other is not reading (the server reads no more until its replies are
+/// written, docs/protocol.md "Back-pressure").
+constexpr std::size_t kPipelineBytes = 16 * 1024;
+
+}  // namespace
+
+shadow::SunPosition RemoteEnvironment::sun(shadow::UtcTime t) const {
+  return sun_of(call("sun", {{"time", time_to_json(t)}}));
+}
+
+std::vector<shadow::SunPosition> RemoteEnvironment::sun_batch(
+    const std::vector<shadow::UtcTime>& times) const {
+  // `sun` takes one time: the requests are pipelined, a chunk written at once and its replies
+  // read in order. All replies of a chunk are read before an error is thrown, so none is left
+  // in the stream for the next call.
+  std::vector<shadow::SunPosition> out;
+  out.reserve(times.size());
+  std::string request;
+  std::vector<std::string> lines;
+  std::size_t begin = 0;
+  while (begin < times.size()) {
+    std::lock_guard lock(mutex_);
+    const long long first_id = impl_->next_id;
+    request.clear();
+    std::size_t end = begin;
+    while (end < times.size() && (end == begin || request.size() < kPipelineBytes)) {
+      request += json{{"jsonrpc", "2.0"},
+                      {"id", impl_->next_id++},
+                      {"method", "sun"},
+                      {"params", {{"time", time_to_json(times[end])}}}}
+                     .dump();
+      request += '\n';
+      ++end;
+    }
+    impl_->write_all(request);
+    lines.clear();
+    for (std::size_t i = begin; i < end; ++i) lines.push_back(impl_->read_line());
+    for (std::size_t i = 0; i < lines.size(); ++i)
+      out.push_back(sun_of(result_of(lines[i], "sun", first_id + static_cast<long long>(i))));
+    begin = end;
+  }
+  return out;
 }
 
 namespace {

@@ -54,4 +54,11 @@ std::vector<double> Environment::solar_power_batch(const std::vector<Pose>& pose
   return out;
 }
 
+std::vector<SunPosition> Environment::sun_batch(const std::vector<UtcTime>& times) const {
+  std::vector<SunPosition> out;
+  out.reserve(times.size());
+  for (const UtcTime t : times) out.push_back(sun(t));
+  return out;
+}
+
 }  // namespace helio::shadow

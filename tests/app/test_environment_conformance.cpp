@@ -181,6 +181,21 @@ const Worlds& worlds() {
   return w;
 }
 
+/// The four numbers of a sun position are the same doubles.
+void expect_same_sun(const shadow::SunPosition& a, const shadow::SunPosition& b) {
+  EXPECT_EQ(a.azimuth_rad, b.azimuth_rad);
+  EXPECT_EQ(a.zenith_rad, b.zenith_rad);
+  EXPECT_EQ(a.apparent_zenith_rad, b.apparent_zenith_rad);
+  EXPECT_EQ(a.direction_enu, b.direction_enu);
+}
+
+/// Times every `step_s` seconds from kTime.
+std::vector<shadow::UtcTime> times_from_ktime(int n, double step_s) {
+  std::vector<shadow::UtcTime> out;
+  for (int i = 0; i < n; ++i) out.push_back(shadow::UtcTime{kTime.unix_s + step_s * i});
+  return out;
+}
+
 std::vector<Eigen::Vector3d> points_of(const World& w) {
   std::vector<Eigen::Vector3d> out;
   for (const auto& c : w.cases) out.push_back(c.p);
@@ -232,11 +247,15 @@ TEST(EnvironmentConformance, BatchFormsEqualTheSingleQueries) {
     const auto clearance = w.env->clearance_batch(pts);
     const auto sunlit = w.env->sunlit_batch(pts, kTime);
     const auto power = w.env->solar_power_batch(poses, kTime);
+    const auto times = times_from_ktime(5, 3600.0);
+    const auto suns = w.env->sun_batch(times);
     ASSERT_EQ(occupancy.size(), pts.size());
     ASSERT_EQ(occupied.size(), pts.size());
     ASSERT_EQ(clearance.size(), pts.size());
     ASSERT_EQ(sunlit.size(), pts.size());
     ASSERT_EQ(power.size(), pts.size());
+    ASSERT_EQ(suns.size(), times.size());
+    for (std::size_t i = 0; i < times.size(); ++i) expect_same_sun(suns[i], w.env->sun(times[i]));
     for (std::size_t i = 0; i < pts.size(); ++i) {
       SCOPED_TRACE(i);
       EXPECT_EQ(occupancy[i], w.env->occupancy(pts[i]));
@@ -247,6 +266,7 @@ TEST(EnvironmentConformance, BatchFormsEqualTheSingleQueries) {
     }
     EXPECT_TRUE(w.env->occupancy_batch({}).empty());
     EXPECT_TRUE(w.env->solar_power_batch({}, kTime).empty());
+    EXPECT_TRUE(w.env->sun_batch({}).empty());
   }
 }
 
@@ -268,9 +288,43 @@ TEST(EnvironmentConformance, RemoteAnswersAsLocal) {
     EXPECT_EQ(remote.clearance(pts[i]), local.clearance(pts[i]));
     EXPECT_EQ(remote.solar_power(poses[i], kTime), local.solar_power(poses[i], kTime));
   }
-  const shadow::SunPosition rs = remote.sun(kTime), ls = local.sun(kTime);
-  EXPECT_EQ(rs.direction_enu, ls.direction_enu);
-  EXPECT_EQ(rs.azimuth_rad, ls.azimuth_rad);
+  expect_same_sun(remote.sun(kTime), local.sun(kTime));
+}
+
+// The worlds above fix the sun, so every time has the same answer. Here the ephemeris moves
+// it: 600 times 10 minutes apart (pipelined by the client in several chunks of requests)
+// must come back from the server in order, each equal to the in-process answer at its time.
+TEST(EnvironmentConformance, SunBatchOverASocketFollowsTheEphemerisInOrder) {
+  const auto bundle = box_bundle();
+  const shadow::LocalEnvironment local(bundle, shadow::LocalEnvironmentOptions{});
+  server::ServerOptions so;
+  so.threads = 1;
+  so.workers = 1;
+  server::Server srv(local, so, std::nullopt, server::CityServices{bundle, {}});
+  const std::uint16_t port = srv.listen_tcp("127.0.0.1", 0);
+  srv.start();
+  {
+    const server::RemoteEnvironment remote("127.0.0.1:" + std::to_string(port));
+    constexpr int kTimes = 600;
+    constexpr double kStepS = 600.0;
+    const auto times = times_from_ktime(kTimes, kStepS);
+    const auto local_suns = local.sun_batch(times);
+    const auto remote_suns = remote.sun_batch(times);
+    ASSERT_EQ(local_suns.size(), times.size());
+    ASSERT_EQ(remote_suns.size(), times.size());
+    int distinct = 0;
+    for (std::size_t i = 0; i < times.size(); ++i) {
+      SCOPED_TRACE(i);
+      expect_same_sun(local_suns[i], local.sun(times[i]));
+      expect_same_sun(remote_suns[i], local_suns[i]);
+      if (i > 0 && local_suns[i].azimuth_rad != local_suns[i - 1].azimuth_rad) ++distinct;
+    }
+    EXPECT_EQ(distinct, kTimes - 1);  // the sun moved between every two times
+    // The connection is still in step: a single query after the batch gets its own answer.
+    expect_same_sun(remote.sun(times[7]), local_suns[7]);
+  }
+  srv.stop();
+  srv.wait();
 }
 
 }  // namespace

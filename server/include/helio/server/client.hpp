@@ -56,6 +56,11 @@ class RemoteEnvironment final : public shadow::Environment {
                                  shadow::UtcTime t) const override;
   std::vector<double> solar_power_batch(const std::vector<shadow::Pose>& poses,
                                         shadow::UtcTime t) const override;
+  /// `sun` has no batch form in the protocol: one request per time, pipelined (a chunk of
+  /// requests written at once, then their replies read), so a batch costs one round trip per
+  /// 16 KiB of requests.
+  std::vector<shadow::SunPosition> sun_batch(
+      const std::vector<shadow::UtcTime>& times) const override;
 
   /// Sends one request and returns its "result"; throws RemoteError for an error reply.
   nlohmann::json call(const std::string& method,

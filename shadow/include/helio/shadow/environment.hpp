@@ -69,7 +69,7 @@ class Environment {
   /// Sun position at the bundle's origin at time t.
   virtual SunPosition sun(UtcTime t) const = 0;
 
-  // Batch forms: out[i] equals the single query at points[i] (poses[i]).
+  // Batch forms: out[i] equals the single query at points[i] (poses[i], times[i]).
   virtual std::vector<Occupancy> occupancy_batch(const std::vector<Eigen::Vector3d>& points) const;
   /// From occupancy_batch, as occupied() is from occupancy().
   std::vector<bool> occupied_batch(const std::vector<Eigen::Vector3d>& points) const;
@@ -77,6 +77,7 @@ class Environment {
   virtual std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                          UtcTime t) const;
   virtual std::vector<double> solar_power_batch(const std::vector<Pose>& poses, UtcTime t) const;
+  virtual std::vector<SunPosition> sun_batch(const std::vector<UtcTime>& times) const;
 };
 
 }  // namespace helio::shadow
