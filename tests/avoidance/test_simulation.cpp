@@ -118,6 +118,50 @@ TEST(Simulation, UnreachableGoalIsAnOutcomeNotACrash) {
   EXPECT_FALSE(r.reached_goal);
 }
 
+/// The crossing scene, except that the map says unknown in the strip kHoleX0 <= x < kHoleX1
+/// (every y and z) although the strip lies inside bounds(): a part of the map never observed.
+constexpr double kHoleX0 = 100, kHoleX1 = 150;
+class HoleInMap final : public shadow::Environment {
+ public:
+  explicit HoleInMap(std::shared_ptr<const shadow::Environment> base) : base_(std::move(base)) {}
+  Eigen::AlignedBox3d bounds() const override { return base_->bounds(); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    if (p.x() >= kHoleX0 && p.x() < kHoleX1) return shadow::Occupancy::unknown;
+    return base_->occupancy(p);
+  }
+  double clearance(const Eigen::Vector3d& p) const override { return base_->clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return base_->sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return base_->solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return base_->sun(t); }
+
+ private:
+  std::shared_ptr<const shadow::Environment> base_;
+};
+
+TEST(Simulation, StepsWhereTheMapSaysUnknownAreLoggedNotCollisions) {
+  // The recorder asks the environment's occupancy, not the map box: the reactive flight
+  // (no plan, so the planner never sees the hole) crosses the hole inside the box, and every
+  // step there, counted from the log, is a step outside the map.
+  Loaded run = load(kData + "crossing.json");
+  const SimResult plain = simulate(run.sc, run.world, SimMode::Reactive);
+  EXPECT_TRUE(plain.reached_goal) << plain.reason;
+  EXPECT_EQ(plain.steps_outside_map, 0);
+  run.world.env = std::make_shared<HoleInMap>(run.world.env);
+  const SimResult r = simulate(run.sc, run.world, SimMode::Reactive);
+  EXPECT_TRUE(r.reached_goal) << r.reason;
+  long in_hole = 0;
+  for (const SimStep& st : r.steps) in_hole += st.x >= kHoleX0 && st.x < kHoleX1;
+  EXPECT_GT(in_hole, 0);
+  EXPECT_EQ(r.steps_outside_map, in_hole);
+  EXPECT_EQ(r.collisions, plain.collisions);  // the hole hides no building
+  EXPECT_EQ(r.summary_json("crossing")["time_outside_map_s"].get<double>(),
+            double(in_hole) * run.sc.sim.dt_s);
+}
+
 TEST(Simulation, BadScenariosGiveClearMessages) {
   {
     const Loaded run = load(kData + "obstacle_on_vehicle.json");

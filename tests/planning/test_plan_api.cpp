@@ -54,6 +54,15 @@ TEST(PrismScene, ExactShadowAndOccupancy) {
   EXPECT_TRUE(s.occupied({50, 50, -1}));   // below ground
   EXPECT_TRUE(s.occupied({150, 50, 10}));  // outside
   EXPECT_FALSE(s.occupied({50, 70, 10}));
+  // The three states behind occupied(): the prism and the ground under the bounds' footprint
+  // are occupied, air free, beside or above the bounds unknown.
+  using helio::shadow::Occupancy;
+  EXPECT_EQ(s.occupancy({50, 50, 10}), Occupancy::occupied);
+  EXPECT_EQ(s.occupancy({50, 50, -1}), Occupancy::occupied);
+  EXPECT_EQ(s.occupancy({50, 70, 10}), Occupancy::free);
+  EXPECT_EQ(s.occupancy({150, 50, 10}), Occupancy::unknown);
+  EXPECT_EQ(s.occupancy({50, 50, 101}), Occupancy::unknown);
+  EXPECT_EQ(s.occupancy({150, 50, -1}), Occupancy::unknown);  // below ground, not under the map
   EXPECT_NEAR(s.clearance({50, 70, 10}), 10.0, 1e-12);  // 10 m from the y = 60 face; ground 10
   // (50, 30, 10): segment to the sun point goes up towards +y through the box: shadow.
   EXPECT_FALSE(s.sunlit({50, 30, 10}, {}));
