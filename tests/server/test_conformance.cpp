@@ -311,8 +311,8 @@ TEST(Conformance, HelloListsTheTable) {
   json names = json::array();
   for (const MethodSpec& m : method_table()) names.push_back(std::string(m.name));
   EXPECT_EQ(r["result"]["methods"], names);
-  EXPECT_EQ(names.size(), 10u);  // hello info sun occupied clearance sunlit solar_power raycast
-                                 // shadow_volume plan (docs/protocol.md, Methods)
+  EXPECT_EQ(names.size(), 11u);  // hello info sun occupied occupancy clearance sunlit
+                                 // solar_power raycast shadow_volume plan (docs/protocol.md)
 }
 
 TEST(Conformance, MalformedParamsOfEveryKindGiveTheirDocumentedError) {
