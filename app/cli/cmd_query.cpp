@@ -73,7 +73,8 @@ json build_params(const std::string& method, const std::vector<std::string>& a,
   } else if (method == "sun") {
     if (!a.empty()) throw helio::RangeError("query sun: takes no arguments (use --time)");
     need_time();
-  } else if (method == "occupied" || method == "clearance" || method == "sunlit") {
+  } else if (method == "occupied" || method == "occupancy" || method == "clearance" ||
+             method == "sunlit") {
     if (a.empty() || a.size() % 3 != 0)
       throw helio::RangeError("query " + method + ": give X Y Z (metres), or several triples");
     json pts = json::array();

@@ -7,6 +7,7 @@
 #include "helio/server/raycast.hpp"
 #include "helio/shadow/shadow_volume.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -79,24 +80,55 @@ void handle_sun(CallContext& c) {
               {"above_horizon", s.above_horizon()}};
 }
 
-/// occupied, clearance, sunlit: one value per point, an array for the batch form.
-template <class One>
-void per_point(CallContext& c, const char* member, One one) {
+/// An environment batch answer, checked to hold one value per input.
+template <class Vector>
+Vector sized(Vector v, std::size_t n) {
+  if (v.size() != n)
+    throw RequestError{error_code::kInternalError, "environment returned a wrong batch size"};
+  return v;
+}
+
+/// occupied, occupancy, clearance: one value per point; the batch form asks the
+/// environment's batch query once and answers an array.
+template <class One, class Batch>
+void per_point(CallContext& c, const char* member, One one, Batch batch) {
   if (c.args.has("point")) {
     c.result = {{member, one(c.args.get<Eigen::Vector3d>("point"))}};
     return;
   }
+  const auto& pts = c.args.get<std::vector<Eigen::Vector3d>>("points");
   json values = json::array();
-  for (const auto& p : c.args.get<std::vector<Eigen::Vector3d>>("points")) values.push_back(one(p));
+  for (const auto& v : sized(batch(pts), pts.size())) values.push_back(v);
   c.result = {{member, std::move(values)}};
 }
 
 void handle_occupied(CallContext& c) {
-  per_point(c, "occupied", [&](const Eigen::Vector3d& p) { return json(c.env.occupied(p)); });
+  per_point(
+      c, "occupied", [&](const Eigen::Vector3d& p) { return json(c.env.occupied(p)); },
+      [&](const std::vector<Eigen::Vector3d>& pts) { return c.env.occupied_batch(pts); });
+}
+
+void handle_occupancy(CallContext& c) {
+  const auto name = [](shadow::Occupancy o) { return std::string(shadow::to_string(o)); };
+  per_point(
+      c, "occupancy", [&](const Eigen::Vector3d& p) { return json(name(c.env.occupancy(p))); },
+      [&](const std::vector<Eigen::Vector3d>& pts) {
+        std::vector<std::string> out;
+        for (const shadow::Occupancy o : sized(c.env.occupancy_batch(pts), pts.size()))
+          out.push_back(name(o));
+        return out;
+      });
 }
 
 void handle_clearance(CallContext& c) {
-  per_point(c, "clearance_m", [&](const Eigen::Vector3d& p) { return number(c.env.clearance(p)); });
+  per_point(
+      c, "clearance_m", [&](const Eigen::Vector3d& p) { return number(c.env.clearance(p)); },
+      [&](const std::vector<Eigen::Vector3d>& pts) {
+        std::vector<json> out;
+        for (const double d : sized(c.env.clearance_batch(pts), pts.size()))
+          out.push_back(number(d));
+        return out;
+      });
 }
 
 void handle_sunlit(CallContext& c) {
@@ -106,11 +138,8 @@ void handle_sunlit(CallContext& c) {
     return;
   }
   const auto& pts = c.args.get<std::vector<Eigen::Vector3d>>("points");
-  const std::vector<bool> lit = c.env.sunlit_batch(pts, t);
-  if (lit.size() != pts.size())
-    throw RequestError{error_code::kInternalError, "environment returned a wrong batch size"};
   json values = json::array();
-  for (const bool b : lit) values.push_back(b);
+  for (const bool b : sized(c.env.sunlit_batch(pts, t), pts.size())) values.push_back(b);
   c.result = {{"sunlit", std::move(values)}};
 }
 
@@ -122,9 +151,12 @@ void handle_solar_power(CallContext& c) {
   }
   const auto& poses = c.args.get<std::vector<shadow::Pose>>("poses");
   json values = json::array();
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    if (i % kPosesPerPoll == 0 && c.budget.expired()) time_limit(c.time_limit_message);
-    values.push_back(number(c.env.solar_power(poses[i], t)));
+  for (std::size_t i = 0; i < poses.size(); i += kPosesPerPoll) {
+    if (c.budget.expired()) time_limit(c.time_limit_message);
+    const std::vector<shadow::Pose> chunk(
+        poses.begin() + i, poses.begin() + std::min(poses.size(), i + kPosesPerPoll));
+    for (const double w : sized(c.env.solar_power_batch(chunk, t), chunk.size()))
+      values.push_back(number(w));
   }
   c.result = {{"power_w", std::move(values)}};
 }
@@ -249,11 +281,12 @@ constexpr ParamSpec kPlanParams[] = {
     {"mission", K::object, N::required}, {"privacy", K::object, N::optional}};
 
 using C = MethodCost;
-const std::array<MethodSpec, 10> kTable{{
+const std::array<MethodSpec, 11> kTable{{
     {"hello", C::fast, kHelloParams, handle_hello, nullptr, ""},
     {"info", C::fast, {}, handle_info, nullptr, ""},
     {"sun", C::fast, kSunParams, handle_sun, nullptr, "(--time)"},
     {"occupied", C::fast, kPointParams, handle_occupied, fast_occupied, "X Y Z [X Y Z ...]"},
+    {"occupancy", C::fast, kPointParams, handle_occupancy, nullptr, "X Y Z [X Y Z ...]"},
     {"clearance", C::slow_until_clearance_ready, kPointParams, handle_clearance, nullptr,
      "X Y Z [X Y Z ...]"},
     {"sunlit", C::fast, kSunlitParams, handle_sunlit, fast_sunlit, "X Y Z [X Y Z ...] (--time)"},
@@ -273,7 +306,7 @@ json vec3(const Eigen::Vector3d& v) {
   return json::array({number(v.x()), number(v.y()), number(v.z())});
 }
 
-bool runs_on_worker(const MethodSpec& method, const Args& args, const shadow::Environment& env) {
+bool runs_on_worker(const MethodSpec& method, const Args& args, const CityServices& services) {
   switch (method.cost) {
     case MethodCost::fast:
       return false;
@@ -284,7 +317,7 @@ bool runs_on_worker(const MethodSpec& method, const Args& args, const shadow::En
         if (p.kind == ParamKind::poses && args.has(p.key)) return true;
       return false;
     case MethodCost::slow_until_clearance_ready:
-      return !env.clearance_ready();
+      return services.clearance_ready && !services.clearance_ready();
   }
   return true;
 }

@@ -274,7 +274,7 @@ Dispatcher::Prepared Dispatcher::prepare_general(std::string_view line, Session&
     call->method = e.method;
     call->spec = spec;
     call->args = detail::validate_params(*spec, e.params, limits_);
-    if (detail::runs_on_worker(*spec, call->args, env_)) return {{}, std::move(call)};
+    if (detail::runs_on_worker(*spec, call->args, services_)) return {{}, std::move(call)};
     return {compute(*call, token_.empty() || session.authenticated, RequestBudget{}), nullptr};
   } catch (...) {
     return {{reply_of_current_exception(e.id), false}, nullptr};

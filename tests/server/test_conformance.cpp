@@ -203,6 +203,8 @@ std::map<std::string, std::vector<Expected>> expected_failures() {
   e["sun"] = {{{{"time", kNight}}, {}, "above_horizon", false}};
   e["occupied"] = {{{{"point", {0, 0, 100}}}, {}, "occupied", true},  // outside the map
                    {{{"point", {15, 15, 10}}}, {}, "occupied", true}};
+  e["occupancy"] = {{{{"point", {0, 0, 100}}}, {}, "occupancy", "unknown"},  // outside the map
+                    {{{"point", {15, 15, 10}}}, {}, "occupancy", "occupied"}};
   e["clearance"] = {{{{"point", {15, 15, 10}}}, {}, "clearance_m", 0.0}};
   e["sunlit"] = {{{{"point", {0, 0, 45}}, {"time", kNight}}, {}, "sunlit", false}};
   e["solar_power"] = {
@@ -306,8 +308,8 @@ TEST(Conformance, HelloListsTheTable) {
   json names = json::array();
   for (const MethodSpec& m : method_table()) names.push_back(std::string(m.name));
   EXPECT_EQ(r["result"]["methods"], names);
-  EXPECT_EQ(names.size(), 10u);  // hello info sun occupied clearance sunlit solar_power raycast
-                                 // shadow_volume plan (docs/protocol.md, Methods)
+  EXPECT_EQ(names.size(), 11u);  // hello info sun occupied occupancy clearance sunlit
+                                 // solar_power raycast shadow_volume plan (docs/protocol.md)
 }
 
 TEST(Conformance, MalformedParamsOfEveryKindGiveTheirDocumentedError) {
@@ -406,8 +408,9 @@ TEST(Conformance, ExpectedFailuresOfEveryMethodGiveTheirDocumentedOutcome) {
 class WallEnv final : public shadow::Environment {
  public:
   Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  bool occupied(const Eigen::Vector3d& p) const override {
-    return !bounds().contains(p) || std::abs(p.x()) <= 5.0;
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    if (!bounds().contains(p)) return shadow::Occupancy::unknown;
+    return std::abs(p.x()) <= 5.0 ? shadow::Occupancy::occupied : shadow::Occupancy::free;
   }
   double clearance(const Eigen::Vector3d& p) const override { return occupied(p) ? 0.0 : 1.0; }
   shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }

@@ -50,7 +50,7 @@ enum class MethodCost {
   fast,        ///< On the I/O thread that read it (work bounded by max_batch_points).
   slow,        ///< On the worker pool under the per-request time limit.
   slow_batch,  ///< Slow in its batch form (a parameter of kind `poses` given), else fast.
-  slow_until_clearance_ready,  ///< Slow while Environment::clearance_ready() is false.
+  slow_until_clearance_ready,  ///< Slow while CityServices::clearance_ready() is false.
 };
 
 namespace detail {
