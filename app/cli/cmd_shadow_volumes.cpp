@@ -183,9 +183,9 @@ const RegisterCommand kRegister([](CLI::App& app) -> std::function<int()> {
                   "Maximum shadow length along the sun ray, metres (default: down to the ground)");
   cmd->add_option("--buildings", o->buildings,
                   "Comma-separated building ids to process (default: all)");
-  cmd->add_option(
-      "--building-time-limit", o->building_time_limit_s,
-      "Give up on a building after this many seconds and go on (default 30; inf: none)");
+  cmd->add_option("--building-time-limit", o->building_time_limit_s,
+                  "Give up on a building after this many seconds of CPU time and go on (default "
+                  "30; inf: none)");
   cmd->add_flag("--quiet", o->quiet, "No progress lines on stderr");
   return [o]() { return run(*o); };
 });

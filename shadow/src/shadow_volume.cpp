@@ -41,6 +41,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <deque>
 #include <limits>
 #include <map>
@@ -444,16 +445,23 @@ double lowest_z(const mapping::CityMesh& mesh) {
   return z;
 }
 
-/// The stop request of one building: the caller's, and the per-building time limit, which
+/// CPU time of the calling thread, seconds. A building is built on one thread, so this is what
+/// it has cost, whatever else the machine runs (wall time grew fivefold at load 10 on 2 cores).
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+/// The stop request of one building: the caller's, and the per-building CPU-time limit, which
 /// sets `out_of_time` when it is what stops (then the building is kFailed, not kCancelled).
+/// Must be created on the thread that builds the volume (the limit counts that thread's time).
 std::function<bool()> stop_request(const ShadowVolumeOptions& options, bool& out_of_time) {
   if (!std::isfinite(options.building_time_limit_s)) return options.should_stop;
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(options.building_time_limit_s));
-  return [&options, &out_of_time, deadline] {
+  const double give_up_at = thread_cpu_seconds() + options.building_time_limit_s;
+  return [&options, &out_of_time, give_up_at] {
     if (options.should_stop && options.should_stop()) return true;
-    out_of_time = std::chrono::steady_clock::now() > deadline;
+    out_of_time = thread_cpu_seconds() > give_up_at;
     return out_of_time;
   };
 }

@@ -25,11 +25,13 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -826,6 +828,25 @@ TEST(ShadowVolume, BuildingTimeLimitFailsThatBuildingAndTheBatchGoesOn) {
     options.building_time_limit_s = bad;
     EXPECT_THROW(compute_shadow_volume(mesh, 0, sun.direction_enu, options), helio::RangeError);
   }
+}
+
+// The per-building limit counts the building's CPU time, not the wall clock: a poll that waits
+// 1.1 s (as a building does when other processes hold the cores) does not use up a 1 s limit.
+TEST(ShadowVolume, BuildingTimeLimitCountsCpuTimeNotWaiting) {
+  CityMesh mesh;
+  add_prism(mesh, 0, kSquare, kSquareTris, 20);
+  ShadowVolumeOptions options;
+  options.building_time_limit_s = 1.0;
+  bool waited = false;
+  options.should_stop = [&waited] {
+    if (!waited) std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+    waited = true;
+    return false;
+  };
+  const auto v = compute_shadow_volume(mesh, 0, Eigen::Vector3d(0, -1, 1), options);
+  ASSERT_TRUE(waited);
+  EXPECT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+  EXPECT_NEAR(v.volume_m3, 2000.0, 1e-6);
 }
 
 }  // namespace

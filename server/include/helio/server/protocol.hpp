@@ -109,7 +109,7 @@ struct CityServices {
   /// False while answering `clearance` would first build the clearance map (seconds on a
   /// city): such requests then run on a worker, not on an I/O thread. Empty: always ready.
   /// app sets it from LocalEnvironment::clearance_ready.
-  std::function<bool()> clearance_ready;
+  std::function<bool()> clearance_ready = {};
 };
 
 /// Compares two strings in time that depends only on their lengths (for tokens).

@@ -43,8 +43,9 @@ struct ShadowVolumeOptions {
   /// building is abandoned and reported kCancelled (a server's per-request time limit). Empty:
   /// never.
   std::function<bool()> should_stop;
-  /// Wall-time limit per building, seconds (> 0). A building not finished by then is kFailed
-  /// with a problem naming the limit, and the next one starts: it bounds what one awkward
+  /// CPU-time limit per building, seconds (> 0; the building's thread's CPU time, so the same
+  /// buildings finish on a loaded machine as on an idle one). A building not finished by then is
+  /// kFailed with a problem naming the limit, and the next one starts: it bounds what one awkward
   /// building (a self-intersecting surface with many nearly coplanar faces) costs a whole-city
   /// run. Checked where should_stop is polled. Infinity: no limit.
   double building_time_limit_s = std::numeric_limits<double>::infinity();
