@@ -1,6 +1,7 @@
 // City bundles: import (read, validate, georeference, voxelise), write atomically, load.
 #include "helio/mapping/bundle.hpp"
 
+#include "helio/mapping/dem.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
 #include "helio/mapping/georeference.hpp"
@@ -26,6 +27,8 @@ constexpr const char* kOccupancyFile = "occupancy.bt";
 constexpr double kWeldToleranceM = 1e-4;
 /// A vertex farther than this from the origin means a wrong CRS, metres (1000 km).
 constexpr double kMaxDistanceFromOriginM = 1e6;
+/// The voxeliser rounds its box outwards to blocks of this many cells (occupancy.hpp).
+constexpr double kOcTreeBlockCells = 32;
 
 nlohmann::json box_json(const Eigen::AlignedBox3d& b) {
   return {{"min", {b.min().x(), b.min().y(), b.min().z()}},
@@ -217,6 +220,34 @@ void add_terrain(const ImportRequest& request, const GeoPoint& origin, VoxelizeO
       {request.terrain.string(), sha256_file(request.terrain), t.format + " (terrain)"});
 }
 
+/// Reads a raster DEM (`--terrain`), refuses it unless it covers the buildings' footprint,
+/// stands the extruded buildings (OSM: no ground of their own) on it and returns the
+/// terrain as a mesh in the local frame over the footprint plus the voxeliser's margins.
+std::vector<Building> stand_on_dem(const ImportRequest& request, const GeoPoint& origin,
+                                   const std::vector<bool>& extruded,
+                                   std::vector<Building>& buildings, BundleMetadata& metadata) {
+  progress("reading terrain DEM " + request.terrain.string());
+  const Dem dem(request.terrain, origin);
+  Eigen::AlignedBox2d footprint;
+  for (const auto& b : buildings)
+    for (const auto& v : b.vertices) footprint.extend(v.head<2>());
+  dem.check_covers(footprint);
+  for (std::size_t i = 0; i < buildings.size(); ++i) {
+    if (!extruded[i] || buildings[i].vertices.empty()) continue;
+    double base = std::numeric_limits<double>::infinity();
+    for (const auto& v : buildings[i].vertices) base = std::min(base, v.z());
+    const double dz = dem.lowest_under(buildings[i]) - base;
+    for (auto& v : buildings[i].vertices) v.z() += dz;
+  }
+  // The voxeliser maps the margin and rounds to 32-cell blocks; the mesh reaches beyond both.
+  const double reach =
+      request.voxelize.margin_m + kOcTreeBlockCells * request.voxelize.resolution_m;
+  Eigen::AlignedBox2d box(footprint.min().array() - reach, footprint.max().array() + reach);
+  metadata.sources.push_back(
+      {request.terrain.string(), sha256_file(request.terrain), "raster DEM (terrain)"});
+  return {dem.mesh(box)};
+}
+
 /// The id: a digest of everything that determines the content (sources' digests, CRS,
 /// origin, voxelisation and importer options, format version), 32 hex digits.
 std::string bundle_id(const BundleMetadata& m, const VoxelizeOptions& vo,
@@ -255,8 +286,17 @@ CityBundle import_sources(std::vector<LoadedSource> loaded, const ImportRequest&
   record_sources(loaded, bundle.metadata);
   const GeoPoint origin =
       request.frame_origin ? *request.frame_origin : common_origin(loaded, request.options);
+  // Per building: an extrusion (OSM) without ground surfaces of its own, to stand on a DEM.
+  std::vector<bool> extruded;
+  for (const auto& l : loaded)
+    extruded.insert(extruded.end(), l.model.buildings.size(), l.model.format.rfind("OSM", 0) == 0);
   progress("georeferencing to the local frame");
   georeference_sources(loaded, origin, request.options, bundle.buildings);
+  const bool raster = !request.terrain.empty() && is_raster_dem(request.terrain);
+  std::vector<Building> dem_terrain;
+  if (raster) {
+    dem_terrain = stand_on_dem(request, origin, extruded, bundle.buildings, bundle.metadata);
+  }
   bundle.metadata.crs = loaded.front().crs;
   bundle.metadata.origin = origin;
 
@@ -273,7 +313,11 @@ CityBundle import_sources(std::vector<LoadedSource> loaded, const ImportRequest&
   progress("voxelising " + std::to_string(bundle.metadata.triangles) + " triangles at " +
            std::to_string(request.voxelize.resolution_m) + " m");
   VoxelizeOptions vo = request.voxelize;
-  if (!request.terrain.empty()) add_terrain(request, origin, vo, bundle.metadata);
+  if (raster) {
+    vo.terrain = std::move(dem_terrain);
+  } else if (!request.terrain.empty()) {
+    add_terrain(request, origin, vo, bundle.metadata);
+  }
   // Flat ground at the lowest building base: the origin's height (local z = 0); the
   // earth's curvature puts far bases slightly below it (2.6 m at 5.7 km), into the ground.
   vo.ground_z_m = 0.0;
