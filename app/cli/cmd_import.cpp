@@ -84,7 +84,8 @@ const RegisterCommand kImport([](CLI::App& app) {
       ->capture_default_str();
   cmd->add_option(
       "--terrain", args->terrain,
-      "Terrain mesh (any supported format) instead of the flat ground at the lowest base");
+      "Terrain: a raster DEM GDAL reads (GeoTIFF) or a mesh, instead of the flat ground at the "
+      "lowest base (docs/import.md, \"Terrain\")");
   cmd->add_option("--air-above", args->air_above, "Free air mapped above the highest roof, metres")
       ->capture_default_str();
   cmd->add_option("--margin", args->margin, "Free air mapped around the footprint, metres")

@@ -226,5 +226,38 @@ TEST_F(TerrainDem, NodataInsideTheCityIsRefused) {
   EXPECT_THROW(import_with(dem), InputError);
 }
 
+TEST(TerrainDemCityGml, CityGmlBuildingsKeepTheirOwnGroundSurfaces) {
+  // two_lods.gml: a 10 m x 10 m building in EPSG:25832 at (500000, 5400000), its base 100 m
+  // high; the DEM around it lies about 46 m high, so standing on it would move the building.
+  const auto gml = std::filesystem::path(HELIO_TEST_DATA_DIR) / "citygml" / "two_lods.gml";
+  test::TempDir dir("helio_terrain_gml_");
+  const auto dem = dir.path() / "plane.tif";
+  const Plane plane{499800.0, 5399800.0};
+  DemSpec s;
+  s.west_north = {499800.0, 5400210.0};
+  s.nx = s.ny = 82;  // 410 m at 5 m
+  write_geotiff(dem, s, plane);
+  ImportRequest req;
+  req.sources = {gml};
+  req.voxelize.resolution_m = 1.0;
+  const CityBundle without = import_city(req);
+  req.terrain = dem;
+  const CityBundle with = import_city(req);
+  ASSERT_EQ(with.buildings.size(), without.buildings.size());
+  for (std::size_t i = 0; i < with.buildings.size(); ++i) {
+    ASSERT_EQ(with.buildings[i].vertices.size(), without.buildings[i].vertices.size());
+    for (std::size_t k = 0; k < with.buildings[i].vertices.size(); ++k)
+      EXPECT_EQ(with.buildings[i].vertices[k], without.buildings[i].vertices[k]);
+  }
+  // The ground beside the building follows the DEM (about 54 m below the base), not the base.
+  const Georeference frame("EPSG:4326", with.metadata.origin);
+  const Eigen::Vector3d beside(-15.0, 0.0, 0.0);
+  GeoPoint g = frame.local_to_geographic(beside);
+  g.h_m = plane(Utm32().en(g.lon_deg, g.lat_deg));
+  const double ground = frame.geographic_to_local(g).z();
+  EXPECT_EQ(with.occupancy->state({beside.x(), beside.y(), ground - 1.0}), CellState::kOccupied);
+  EXPECT_EQ(with.occupancy->state({beside.x(), beside.y(), ground + 1.0}), CellState::kFree);
+}
+
 }  // namespace
 }  // namespace helio::mapping
