@@ -72,6 +72,9 @@ struct DemSpec {
   int nx = 0, ny = 0;
   bool with_crs = true;
   bool nodata_in_middle = false;
+  int epsg = 25832;  ///< EPSG:4326: west_north and pixel in degrees (lon, lat).
+  double pixel = kPixelM;
+  const Utm32* geographic = nullptr;  ///< For EPSG:4326: evaluates the plane at UTM positions.
 };
 
 void write_geotiff(const std::filesystem::path& file, const DemSpec& s, const Plane& plane) {
@@ -80,17 +83,18 @@ void write_geotiff(const std::filesystem::path& file, const DemSpec& s, const Pl
   ASSERT_NE(driver, nullptr);
   GDALDataset* ds = driver->Create(file.c_str(), s.nx, s.ny, 1, GDT_Float32, nullptr);
   ASSERT_NE(ds, nullptr);
-  double gt[6] = {s.west_north.x(), kPixelM, 0, s.west_north.y(), 0, -kPixelM};
+  double gt[6] = {s.west_north.x(), s.pixel, 0, s.west_north.y(), 0, -s.pixel};
   ds->SetGeoTransform(gt);
   if (s.with_crs) {
     OGRSpatialReference srs;
-    srs.importFromEPSG(25832);
+    srs.importFromEPSG(s.epsg);
     ds->SetSpatialRef(&srs);
   }
   std::vector<float> z(static_cast<std::size_t>(s.nx) * s.ny);
   for (int j = 0; j < s.ny; ++j)
     for (int i = 0; i < s.nx; ++i) {
-      const Eigen::Vector2d en(gt[0] + (i + 0.5) * kPixelM, gt[3] - (j + 0.5) * kPixelM);
+      const Eigen::Vector2d xy(gt[0] + (i + 0.5) * s.pixel, gt[3] - (j + 0.5) * s.pixel);
+      const Eigen::Vector2d en = s.geographic ? s.geographic->en(xy.x(), xy.y()) : xy;
       z[static_cast<std::size_t>(j) * s.nx + i] = static_cast<float>(plane(en));
     }
   constexpr float kNodata = -9999.0f;
@@ -158,6 +162,31 @@ TEST_F(TerrainDem, OsmBuildingsStandOnTheLowestTerrainUnderTheirFootprint) {
     for (const auto& v : building.vertices) expected = std::min(expected, plane_local_z(frame, v));
     EXPECT_NEAR(base, expected, 0.02) << building.id;
     EXPECT_NEAR(top - base, 10.0, 0.02) << building.id;
+  }
+}
+
+TEST_F(TerrainDem, AGeographicDemLikeGlo30WorksToo) {
+  // EPSG:4326 (lon, lat) samples like Copernicus GLO-30, 0.0001 degrees apart, the same plane.
+  constexpr double kDeg = 0.0001;
+  DemSpec s;
+  s.epsg = 4326;
+  s.pixel = kDeg;
+  s.geographic = &utm_;
+  s.west_north = {9.997, 50.0022};
+  s.nx = 80;  // to 10.005 E
+  s.ny = 44;  // to 49.9978 N
+  const auto dem = dir_.path() / "geographic.tif";
+  write_geotiff(dem, s, plane_);
+  const CityBundle b = import_with(dem);
+  const Georeference frame("EPSG:4326", b.metadata.origin);
+  for (const auto& building : b.buildings) {
+    double base = std::numeric_limits<double>::infinity();
+    double expected = base;
+    for (const auto& v : building.vertices) {
+      base = std::min(base, v.z());
+      expected = std::min(expected, plane_local_z(frame, v));
+    }
+    EXPECT_NEAR(base, expected, 0.02) << building.id;
   }
 }
 
