@@ -127,4 +127,24 @@ class BoxEnv final : public shadow::Environment {
   mutable Gate gate_;
 };
 
+/// A BoxEnv behind a wrapper: every query forwards to the box, so a test environment that
+/// records or counts one query overrides only that one.
+class ForwardingBoxEnv : public shadow::Environment {
+ public:
+  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
+  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return box_.sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return box_.solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
+  const BoxEnv& box() const { return box_; }
+
+ protected:
+  BoxEnv box_;
+};
+
 }  // namespace helio::server::test

@@ -26,33 +26,23 @@ namespace helio::server {
 namespace {
 
 using test::BoxEnv;
+using test::ForwardingBoxEnv;
 
 /// BoxEnv that records every point occupied() is asked about (in arrival order).
-class RecordingEnv final : public shadow::Environment {
+class RecordingEnv final : public ForwardingBoxEnv {
  public:
-  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
   shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
     std::lock_guard l(m_);
     seen_.push_back(p);
     return box_.occupancy(p);
   }
-  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
-  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
-    return box_.sunlit(p, t);
-  }
-  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
-    return box_.solar_power(pose, t);
-  }
-  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
 
   std::vector<Eigen::Vector3d> take() const {
     std::lock_guard l(m_);
     return std::exchange(seen_, {});
   }
-  const BoxEnv& box() const { return box_; }
 
  private:
-  BoxEnv box_;
   mutable std::mutex m_;
   mutable std::vector<Eigen::Vector3d> seen_;
 };
@@ -150,42 +140,28 @@ TEST(RemoteBatches, OneRequestPerBatch) { check_batches(ServerOptions{}); }
 
 /// BoxEnv that counts the server's calls of each batch form: the server answers a batch
 /// request with one such call (solar_power: one per 64 poses), so calls count requests.
-class BatchCountingEnv final : public shadow::Environment {
+class BatchCountingEnv final : public ForwardingBoxEnv {
  public:
-  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
-  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
-  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
-  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
-    return box_.sunlit(p, t);
-  }
-  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
-    return box_.solar_power(pose, t);
-  }
-  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
   std::vector<shadow::Occupancy> occupancy_batch(
       const std::vector<Eigen::Vector3d>& p) const override {
     ++occupancy_calls;
-    return Environment::occupancy_batch(p);
+    return shadow::Environment::occupancy_batch(p);
   }
   std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& p) const override {
     ++clearance_calls;
-    return Environment::clearance_batch(p);
+    return shadow::Environment::clearance_batch(p);
   }
   std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& p,
                                  shadow::UtcTime t) const override {
     ++sunlit_calls;
-    return Environment::sunlit_batch(p, t);
+    return shadow::Environment::sunlit_batch(p, t);
   }
   std::vector<double> solar_power_batch(const std::vector<shadow::Pose>& p,
                                         shadow::UtcTime t) const override {
     ++solar_calls;
-    return Environment::solar_power_batch(p, t);
+    return shadow::Environment::solar_power_batch(p, t);
   }
   mutable std::atomic<int> occupancy_calls{0}, clearance_calls{0}, sunlit_calls{0}, solar_calls{0};
-  const BoxEnv& box() const { return box_; }
-
- private:
-  BoxEnv box_;
 };
 
 /// Requests each batch method of RemoteEnvironment sends for 1000 points / 60 poses, when the

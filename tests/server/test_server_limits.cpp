@@ -35,6 +35,7 @@ namespace {
 
 using nlohmann::json;
 using test::BoxEnv;
+using test::ForwardingBoxEnv;
 using test::LineClient;
 namespace fs = std::filesystem;
 
@@ -152,25 +153,13 @@ TEST(ServerLimits, APlanOverTheNodeLimitIsRefusedWithInvalidParams) {
 }
 
 /// BoxEnv that counts occupied() calls: how many requests the server has worked on.
-class CountingEnv final : public shadow::Environment {
+class CountingEnv final : public ForwardingBoxEnv {
  public:
-  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
   shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
     calls.fetch_add(1, std::memory_order_relaxed);
     return box_.occupancy(p);
   }
-  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
-  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
-    return box_.sunlit(p, t);
-  }
-  double solar_power(const shadow::Pose& p, shadow::UtcTime t) const override {
-    return box_.solar_power(p, t);
-  }
-  shadow::SunPosition sun(shadow::UtcTime t) const override { return box_.sun(t); }
   mutable std::atomic<long> calls{0};
-
- private:
-  BoxEnv box_;
 };
 
 /// Sends copies of `request` on the non-blocking socket `fd` until the peer has taken no
