@@ -14,6 +14,10 @@ echo "== import the Berlin-Kreuzberg tile (CityGML LoD2) at 1 m"
 "$helio" info "$out/berlin"
 "$helio" export "$out/berlin" --out "$out/berlin.glb"
 
+echo "== the five bundled Berlin files (295 buildings) as a city of 1 km tiles (docs/city.md)"
+"$helio" import "$root/assets/cities/berlin" --tile-size 1000 --resolution 1 --out "$out/berlin-city"
+"$helio" info "$out/berlin-city"
+
 echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volumes at 16:00"
 "$helio" atlas "$out/berlin" --start 2026-06-21T00:00:00+02:00 --end 2026-06-22T00:00:00+02:00 \
   --step 15m --out "$out/berlin-2026-06-21.atlas"
