@@ -83,6 +83,53 @@ shadow::UtcTime parse_date(const std::string& text) {
   return shadow::parse_iso8601(text + "T00:00:00Z");
 }
 
+/// The sun's direction at the middle of every `step` of the day from `day0` while it is above
+/// the horizon at the bundle origin; each sample stands for `step` seconds.
+std::vector<shadow::AtlasSlot> daylight_samples(const mapping::BundleMetadata& meta, double day0,
+                                                double step) {
+  std::vector<shadow::AtlasSlot> slots;
+  for (double t = day0 + step / 2; t < day0 + 86400; t += step) {
+    const auto sun = shadow::sun_position(meta.origin.lat_deg, meta.origin.lon_deg, meta.origin.h_m,
+                                          shadow::UtcTime{t});
+    if (sun.above_horizon()) slots.push_back({shadow::UtcTime{t}, sun.direction_enu});
+  }
+  return slots;
+}
+
+/// Hours of direct sun of every column of the one-layer grid `g` over the samples.
+std::vector<double> sun_hours(const mapping::CityBundle& bundle, const shadow::AtlasGrid& g,
+                              const std::vector<shadow::AtlasSlot>& slots, double step) {
+  const shadow::ShadowRasterizer raster(bundle.mesh, g);
+  std::vector<double> hours(g.columns(), 0.0);
+  for (const auto& s : slots) {
+    const shadow::SlotShadow shade = raster.compute(s.sun_enu);
+    for (std::size_t c = 0; c < g.columns(); ++c) {
+      if (shade.offsets[c] == shade.offsets[c + 1]) hours[c] += step / 3600.0;
+    }
+  }
+  return hours;
+}
+
+/// x,y,hours per cell (local metres), written atomically.
+void write_hours_csv(const std::filesystem::path& csv, const shadow::AtlasGrid& g,
+                     const std::vector<double>& hours) {
+  write_file_atomically(csv, [&](const std::filesystem::path& tmp) {
+    std::ofstream out(tmp);
+    if (!out) throw InputError(csv.string() + ": cannot create");
+    out << "x_m,y_m,hours\n";
+    char line[96];
+    for (std::uint32_t iy = 0; iy < g.ny; ++iy)
+      for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
+        const auto c = g.cell_centre(ix, iy, 0);
+        std::snprintf(line, sizeof line, "%.3f,%.3f,%.4f\n", c.x(), c.y(),
+                      hours[std::size_t{iy} * g.nx + ix]);
+        out << line;
+      }
+    out.flush();
+    if (!out) throw InputError(csv.string() + ": write failed");
+  });
+}
+
 const RegisterCommand kSunhours([](CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "sunhours", "Hours of direct sun per cell at a height above the ground over one day");
@@ -110,50 +157,20 @@ const RegisterCommand kSunhours([](CLI::App& app) {
     const auto& meta = bundle.metadata;
     // The day at the origin's longitude: local mean time 00:00 is 00:00Z - lon/15 hours.
     const double day0 = parse_date(args->date).unix_s - meta.origin.lon_deg / 15.0 * 3600.0;
-    // Samples at the middle of each step, each standing for `step` seconds.
-    std::vector<shadow::AtlasSlot> slots;
-    for (double t = day0 + step / 2; t < day0 + 86400; t += step) {
-      const auto sun = shadow::sun_position(meta.origin.lat_deg, meta.origin.lon_deg,
-                                            meta.origin.h_m, shadow::UtcTime{t});
-      if (sun.above_horizon()) slots.push_back({shadow::UtcTime{t}, sun.direction_enu});
-    }
+    const std::vector<shadow::AtlasSlot> slots = daylight_samples(meta, day0, step);
     // One cell layer whose centres are at `height` above the ground.
     shadow::AtlasGridOptions opt;
     opt.resolution_m = args->resolution;
     opt.z0_m = meta.bbox.min().z() + args->height - args->resolution / 2;
     opt.top_m = args->resolution;
     const shadow::AtlasGrid g = shadow::make_grid(meta.bbox, opt);
-    const shadow::ShadowRasterizer raster(bundle.mesh, g);
-    std::vector<double> hours(g.columns(), 0.0);
-    for (const auto& s : slots) {
-      const shadow::SlotShadow shade = raster.compute(s.sun_enu);
-      for (std::size_t c = 0; c < g.columns(); ++c) {
-        if (shade.offsets[c] == shade.offsets[c + 1]) hours[c] += step / 3600.0;
-      }
-    }
+    const std::vector<double> hours = sun_hours(bundle, g, slots, step);
     const double max_hours = std::max(1.0, slots.size() * step / 3600.0);
     char title[160];
     std::snprintf(title, sizeof title, "Hours of direct sun, %s, %.1f m above ground (bundle %s)",
                   args->date.c_str(), args->height, meta.bundle_id.substr(0, 12).c_str());
     write_png(args->out, g, hours, max_hours, bundle.mesh, title);
-    if (!args->csv.empty()) {
-      const std::filesystem::path csv = args->csv;
-      write_file_atomically(csv, [&](const std::filesystem::path& tmp) {
-        std::ofstream out(tmp);
-        if (!out) throw InputError(csv.string() + ": cannot create");
-        out << "x_m,y_m,hours\n";
-        char line[96];
-        for (std::uint32_t iy = 0; iy < g.ny; ++iy)
-          for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
-            const auto c = g.cell_centre(ix, iy, 0);
-            std::snprintf(line, sizeof line, "%.3f,%.3f,%.4f\n", c.x(), c.y(),
-                          hours[std::size_t{iy} * g.nx + ix]);
-            out << line;
-          }
-        out.flush();
-        if (!out) throw InputError(csv.string() + ": write failed");
-      });
-    }
+    if (!args->csv.empty()) write_hours_csv(args->csv, g, hours);
     double mean = 0;
     for (double hh : hours) mean += hh;
     mean /= static_cast<double>(hours.size());

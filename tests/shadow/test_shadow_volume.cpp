@@ -554,19 +554,43 @@ TEST(ShadowVolume, RoundedMeshOfThinSliversStaysValid) {
   }
 }
 
-// The one volume `helio shadow-volumes` left out on the Berlin tile at 2026-06-21T16:00+02:00
-// ("rounded mesh failed the validity checks"): the same sun (sun_position at the bundle
-// origin) and ground (the tile's lowest vertex) as the command.
-TEST(ShadowVolume, BerlinAfternoonBuildingKeepsAValidRoundedMesh) {
-  const auto sun =
+// The slot `helio shadow-volumes` runs in the main job on the Berlin tile: the sun at
+// 2026-06-21T16:00+02:00 at the bundle origin, the ground at the tile's lowest vertex.
+struct BerlinAfternoon {
+  Eigen::Vector3d sun =
       helio::shadow::sun_position(52.49997031045103, 13.401463330630081, 32.65,
-                                  helio::shadow::parse_iso8601("2026-06-21T16:00:00+02:00"));
-  ASSERT_GT(sun.direction_enu.z(), 0.5);
-  ShadowVolumeOptions options;
-  options.ground_z_m = -0.0033314713924212924;
-  CityMesh mesh = read_building("BLDG_00030000002429fd");
-  ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun.direction_enu, options);
-  ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+                                  helio::shadow::parse_iso8601("2026-06-21T16:00:00+02:00"))
+          .direction_enu;
+  ShadowVolumeOptions options = [] {
+    ShadowVolumeOptions o;
+    o.ground_z_m = -0.0033314713924212924;
+    return o;
+  }();
+
+  /// The volume of the bundled building `name` in this slot, after checking that it is the set
+  /// the brute force shades at `points` random points (seed `seed`).
+  ShadowVolume volume_checked_by_brute_force(const char* name, int points, unsigned seed) const {
+    const CityMesh mesh = read_building(name);
+    ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun, options);
+    if (v.status != ShadowVolumeStatus::kOk) {
+      ADD_FAILURE() << name << ": " << v.problem;
+      return v;
+    }
+    expect_matches_brute_force(
+        mesh, 0, v, sun,
+        untruncated(mesh, 0, sun, single_self_intersecting_surface(mesh, 0), options.ground_z_m),
+        points, seed);
+    return v;
+  }
+};
+
+// The one volume `helio shadow-volumes` left out in that slot ("rounded mesh failed the
+// validity checks").
+TEST(ShadowVolume, BerlinAfternoonBuildingKeepsAValidRoundedMesh) {
+  const BerlinAfternoon slot;
+  ASSERT_GT(slot.sun.z(), 0.5);
+  const ShadowVolume v = slot.volume_checked_by_brute_force("BLDG_00030000002429fd", 200, 29);
+  ASSERT_EQ(v.status, ShadowVolumeStatus::kOk);
   const MeshChecks c = check_mesh(v);
   EXPECT_TRUE(c.closed);
   EXPECT_TRUE(v.usable());
@@ -574,38 +598,23 @@ TEST(ShadowVolume, BerlinAfternoonBuildingKeepsAValidRoundedMesh) {
     EXPECT_FALSE(c.self_intersecting);
     EXPECT_TRUE(c.bounds_volume);
   }
-  expect_matches_brute_force(
-      mesh, 0, v, sun.direction_enu,
-      untruncated(mesh, 0, sun.direction_enu, single_self_intersecting_surface(mesh, 0),
-                  options.ground_z_m),
-      200, 29);
 }
 
-// The building `helio shadow-volumes` left out on the same slot after that fix ("rounded mesh
+// The building `helio shadow-volumes` left out in the same slot after that fix ("rounded mesh
 // failed the validity checks"): two vertices of its exact volume, 1.8e-17 m apart, round to
 // the same double point, so every triangle on the edge between them turns into a segment. The
 // double mesh returned must pass CGAL's three checks (computed here on it) and be the set the
 // brute force shades (a self-intersecting surface: the building's inside included).
 TEST(ShadowVolume, BerlinAfternoonVerticesRoundingOntoOnePointAreWelded) {
-  const auto sun =
-      helio::shadow::sun_position(52.49997031045103, 13.401463330630081, 32.65,
-                                  helio::shadow::parse_iso8601("2026-06-21T16:00:00+02:00"));
-  ShadowVolumeOptions options;
-  options.ground_z_m = -0.0033314713924212924;
-  CityMesh mesh = read_building("BLDG_0003000a004883d2");
-  ShadowVolume v = helio::shadow::compute_shadow_volume(mesh, 0, sun.direction_enu, options);
-  ASSERT_EQ(v.status, ShadowVolumeStatus::kOk) << v.problem;
+  const ShadowVolume v =
+      BerlinAfternoon{}.volume_checked_by_brute_force("BLDG_0003000a004883d2", 300, 31);
+  ASSERT_EQ(v.status, ShadowVolumeStatus::kOk);
   const MeshChecks c = check_mesh(v);
   EXPECT_TRUE(c.closed);
   EXPECT_FALSE(c.self_intersecting);
   EXPECT_TRUE(c.bounds_volume);
   EXPECT_TRUE(v.valid());
   EXPECT_GE(v.rounding_edits, 1);  // the weld
-  expect_matches_brute_force(
-      mesh, 0, v, sun.direction_enu,
-      untruncated(mesh, 0, sun.direction_enu, single_self_intersecting_surface(mesh, 0),
-                  options.ground_z_m),
-      300, 31);
 }
 
 // A closed box whose roof is a fan round one vertex pulled out through the north wall: a
