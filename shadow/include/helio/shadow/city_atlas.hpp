@@ -66,6 +66,16 @@ AtlasData build_tile_atlas(const std::filesystem::path& city_dir, const mapping:
                            const TileAtlasOptions& options = {},
                            const AtlasProgress& progress = {});
 
+/// The meshes whose shadows can reach tile `tile_id`'s square for the sun direction `sun_enu`
+/// (unit vector towards the sun, in the tile's frame), up to halo_cap_m horizontally: the tile's
+/// own mesh and those of the other tiles' buildings that can shade the square, moved exactly
+/// into the tile's frame, each building once. The one place that decides the halo: the atlas
+/// (build_tile_atlas) and the exact point test of a city (`helio query CITY --exact`) use it.
+/// Sun at or below the horizon: the tile's own mesh only.
+mapping::CityMesh gather_halo_mesh(const std::filesystem::path& city_dir,
+                                   const mapping::CityManifest& city, const std::string& tile_id,
+                                   const Eigen::Vector3d& sun_enu, double halo_cap_m);
+
 nlohmann::json city_atlas_manifest_to_json(const CityAtlasManifest& manifest);
 /// Throws InputError naming the field at fault.
 CityAtlasManifest city_atlas_manifest_from_json(const nlohmann::json& j);
