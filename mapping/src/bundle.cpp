@@ -374,7 +374,7 @@ BundleMetadata load_bundle_metadata(const std::filesystem::path& dir) {
   }
 }
 
-CityBundle load_bundle(const std::filesystem::path& dir) {
+CityBundle load_bundle_geometry(const std::filesystem::path& dir) {
   CityBundle bundle;
   bundle.metadata = load_bundle_metadata(dir);
   bundle.mesh = read_ply_mesh(dir / kMeshFile);
@@ -414,6 +414,11 @@ CityBundle load_bundle(const std::filesystem::path& dir) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(buildings_file.string() + ": " + e.what());
   }
+  return bundle;
+}
+
+CityBundle load_bundle(const std::filesystem::path& dir) {
+  CityBundle bundle = load_bundle_geometry(dir);
   const auto bt = dir / kOccupancyFile;
   auto tree = std::make_shared<octomap::OcTree>(bundle.metadata.resolution_m);
   std::ifstream in(bt, std::ios::binary);

@@ -91,6 +91,10 @@ void write_bundle(const CityBundle& bundle, const std::filesystem::path& dir);
 /// Loads a bundle written by write_bundle; throws InputError naming the file at fault.
 CityBundle load_bundle(const std::filesystem::path& dir);
 
+/// Loads metadata, buildings and mesh but not the occupancy map (left null): what shadows and
+/// exports need, without the octree's memory.
+CityBundle load_bundle_geometry(const std::filesystem::path& dir);
+
 /// Reads only metadata.json.
 BundleMetadata load_bundle_metadata(const std::filesystem::path& dir);
 
