@@ -139,38 +139,65 @@ std::size_t mismatches(const AtlasGrid& g, const SlotShadow& shadow, const Exact
 }
 
 TEST_F(BerlinTiles, TileAtlasEqualsTheExactTestOnOneBundleAtEveryCellCentre) {
-  {
-    const std::string id = kTile;
-    const std::vector<UtcTime> low = low_times();
-    const std::vector<UtcTime> times = BerlinTiles::times();
-    const AtlasData& atlas = BerlinTiles::atlas();
-    const mapping::CityBundle own = mapping::load_bundle(city_dir() / tile(id).file);
-    EXPECT_EQ(atlas.bundle_id, own.metadata.bundle_id);
-    ASSERT_EQ(atlas.slots.size(), times.size());
-    const ExactShadow exact(single(id).mesh);
-    const ShadowRasterizer own_only(own.mesh, atlas.grid);  // the halo switched off
-    std::size_t compared = 0, without_halo = 0, unused = 0;
-    for (std::size_t s = 0; s < times.size(); ++s) {
-      const Vector3d& sun = atlas.slots[s].sun_enu;
-      const SunPosition truth_sun =
-          sun_position(atlas.origin.lat_deg, atlas.origin.lon_deg, atlas.origin.h_m, times[s]);
-      EXPECT_LT((sun - truth_sun.direction_enu).norm(), 1e-12);
-      if (std::find(low.begin(), low.end(), times[s]) != low.end()) {
-        EXPECT_GE(elevation_deg(sun), kLowSunMinDeg);
-        EXPECT_LE(elevation_deg(sun), kLowSunMaxDeg);
-      }
-      const std::size_t bad = mismatches(atlas.grid, atlas.shadows[s], exact, sun, compared);
-      const std::size_t off = mismatches(atlas.grid, own_only.compute(sun), exact, sun, unused);
-      EXPECT_EQ(bad, 0u) << id << " slot " << s;
-      without_halo += off;
-      std::cout << id << " slot " << format_iso8601(times[s]) << " elevation " << elevation_deg(sun)
-                << " deg: " << bad << " mismatches with the halo, " << off << " without\n";
+  const std::string& id = kTile;
+  const std::vector<UtcTime> low = low_times();
+  const std::vector<UtcTime> times = BerlinTiles::times();
+  const AtlasData& atlas = BerlinTiles::atlas();
+  const mapping::CityBundle own = mapping::load_bundle(city_dir() / tile(id).file);
+  EXPECT_EQ(atlas.bundle_id, own.metadata.bundle_id);
+  ASSERT_EQ(atlas.slots.size(), times.size());
+  const ExactShadow exact(single(id).mesh);
+  const ShadowRasterizer own_only(own.mesh, atlas.grid);  // the halo switched off
+  std::size_t compared = 0, without_halo = 0, unused = 0;
+  for (std::size_t s = 0; s < times.size(); ++s) {
+    const Vector3d& sun = atlas.slots[s].sun_enu;
+    const SunPosition truth_sun =
+        sun_position(atlas.origin.lat_deg, atlas.origin.lon_deg, atlas.origin.h_m, times[s]);
+    EXPECT_LT((sun - truth_sun.direction_enu).norm(), 1e-12);
+    if (std::find(low.begin(), low.end(), times[s]) != low.end()) {
+      EXPECT_GE(elevation_deg(sun), kLowSunMinDeg);
+      EXPECT_LE(elevation_deg(sun), kLowSunMaxDeg);
     }
-    EXPECT_GT(compared, 1000000u) << id;
-    EXPECT_GT(without_halo, 0u) << id << ": the test cannot tell the halo from no halo";
-    std::cout << id << ": " << compared << " cell centres compared, grid " << atlas.grid.nx << " x "
-              << atlas.grid.ny << " x " << atlas.grid.nz << "\n";
+    const std::size_t bad = mismatches(atlas.grid, atlas.shadows[s], exact, sun, compared);
+    const std::size_t off = mismatches(atlas.grid, own_only.compute(sun), exact, sun, unused);
+    EXPECT_EQ(bad, 0u) << id << " slot " << s;
+    without_halo += off;
+    std::cout << id << " slot " << format_iso8601(times[s]) << " elevation " << elevation_deg(sun)
+              << " deg: " << bad << " mismatches with the halo, " << off << " without\n";
   }
+  EXPECT_GT(compared, 1000000u) << id;
+  EXPECT_GT(without_halo, 0u) << id << ": the test cannot tell the halo from no halo";
+  std::cout << id << ": " << compared << " cell centres compared, grid " << atlas.grid.nx << " x "
+            << atlas.grid.ny << " x " << atlas.grid.nz << "\n";
+}
+
+TEST_F(BerlinTiles, TheGridCoversTheSquareAndItsTopIsAboveEverySlotsHalo) {
+  const AtlasData& data = atlas();
+  const AtlasGrid& g = data.grid;
+  const mapping::CityTile& t = tile(kTile);
+  const mapping::Georeference to_frame(city_.crs, t.origin);
+  Eigen::AlignedBox2d square;
+  for (const auto corner : {Eigen::AlignedBox2d::BottomLeft, Eigen::AlignedBox2d::BottomRight,
+                            Eigen::AlignedBox2d::TopLeft, Eigen::AlignedBox2d::TopRight}) {
+    const Eigen::Vector2d c = t.bounds.corner(corner);
+    square.extend(to_frame.to_local(Vector3d(c.x(), c.y(), t.origin.h_m)).head<2>());
+  }
+  // The square's box in the tile frame, rounded outwards to whole cells, no more.
+  EXPECT_LE(g.x_min_m, square.min().x());
+  EXPECT_LE(g.y_min_m, square.min().y());
+  EXPECT_GE(g.x_max_m(), square.max().x());
+  EXPECT_GE(g.y_max_m(), square.max().y());
+  EXPECT_GT(g.x_min_m, square.min().x() - g.resolution_m);
+  EXPECT_GT(g.y_min_m, square.min().y() - g.resolution_m);
+  EXPECT_LT(g.x_max_m(), square.max().x() + g.resolution_m);
+  EXPECT_LT(g.y_max_m(), square.max().y() + g.resolution_m);
+  EXPECT_EQ(g.resolution_m, kCellM);
+  // One top for all slots, above the highest vertex of every slot's halo.
+  for (const AtlasSlot& slot : data.slots) {
+    const mapping::CityMesh halo = gather_halo_mesh(city_dir(), city_, kTile, slot.sun_enu, 3000.0);
+    for (const auto& v : halo.vertices) ASSERT_LE(v.z(), data.mesh_top_z_m);
+  }
+  EXPECT_GE(g.z_top_m(), data.mesh_top_z_m + TileAtlasOptions{}.top_margin_m);
 }
 
 /// The centre of the atlas cell holding p (docs/atlas.md: a point answers for its cell).
