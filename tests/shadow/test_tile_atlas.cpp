@@ -43,6 +43,8 @@ constexpr std::size_t kBorderPoints = 3000;
 // the morning, the 83 m and 75 m towers of 391250_5819000 and 391000_5819000 (north and
 // north-west) in the evening. The tile owns no building; one neighbour's mesh reaches in.
 const std::string kTile = "391250_5818750";
+// A tile with 20 buildings of its own and 22 meshes of neighbours reaching in.
+const std::string kBusyTile = "391000_5817750";
 
 /// June slots: two low morning suns, two low evening suns and the noon sun (times chosen so
 /// that sun_position puts the low ones between 5 and 10 degrees; the test checks it).
@@ -112,6 +114,9 @@ class BerlinTiles : public ::testing::Test {
     return *atlas_;
   }
 
+  static void expect_exact_at_every_cell_centre(const std::string& id, const AtlasData& atlas,
+                                                const std::vector<UtcTime>& times);
+
   static std::unique_ptr<test::TempDir> dir_;
   static mapping::CityManifest city_;
   static std::unique_ptr<AtlasData> atlas_;
@@ -122,33 +127,37 @@ mapping::CityManifest BerlinTiles::city_;
 std::map<std::string, std::unique_ptr<mapping::CityBundle>> BerlinTiles::singles_;
 std::unique_ptr<AtlasData> BerlinTiles::atlas_;
 
-/// Cells of `shadow` whose state differs from the exact test at their centre.
-std::size_t mismatches(const AtlasGrid& g, const SlotShadow& shadow, const ExactShadow& exact,
-                       const Vector3d& sun, std::size_t& compared) {
+/// The exact test at every cell centre of the grid, column by column, cells upwards.
+std::vector<std::uint8_t> exact_at_centres(const AtlasGrid& g, const ExactShadow& exact,
+                                           const Vector3d& sun) {
   std::vector<Vector3d> centres;
   centres.reserve(g.columns() * g.nz);
   for (std::uint32_t iy = 0; iy < g.ny; ++iy)
     for (std::uint32_t ix = 0; ix < g.nx; ++ix)
       for (std::uint32_t k = 0; k < g.nz; ++k) centres.push_back(g.cell_centre(ix, iy, k));
-  const std::vector<std::uint8_t> truth = exact.shaded_batch(centres, sun);
+  return exact.shaded_batch(centres, sun);
+}
+
+/// Cells of `shadow` whose state differs from `truth` (exact_at_centres).
+std::size_t mismatches(const AtlasGrid& g, const SlotShadow& shadow,
+                       const std::vector<std::uint8_t>& truth) {
   std::size_t bad = 0, i = 0;
   for (std::size_t c = 0; c < g.columns(); ++c)
     for (std::uint32_t k = 0; k < g.nz; ++k, ++i) bad += shadow.shaded(c, k) != (truth[i] != 0);
-  compared += centres.size();
   return bad;
 }
 
-TEST_F(BerlinTiles, TileAtlasEqualsTheExactTestOnOneBundleAtEveryCellCentre) {
-  const std::string& id = kTile;
+/// Tile `id`'s atlas against the exact test on the single bundle at every cell centre of
+/// every slot (0 mismatches), and the same with the halo switched off (some mismatches).
+void BerlinTiles::expect_exact_at_every_cell_centre(const std::string& id, const AtlasData& atlas,
+                                                    const std::vector<UtcTime>& times) {
   const std::vector<UtcTime> low = low_times();
-  const std::vector<UtcTime> times = BerlinTiles::times();
-  const AtlasData& atlas = BerlinTiles::atlas();
   const mapping::CityBundle own = mapping::load_bundle(city_dir() / tile(id).file);
   EXPECT_EQ(atlas.bundle_id, own.metadata.bundle_id);
   ASSERT_EQ(atlas.slots.size(), times.size());
   const ExactShadow exact(single(id).mesh);
   const ShadowRasterizer own_only(own.mesh, atlas.grid);  // the halo switched off
-  std::size_t compared = 0, without_halo = 0, unused = 0;
+  std::size_t compared = 0, without_halo = 0;
   for (std::size_t s = 0; s < times.size(); ++s) {
     const Vector3d& sun = atlas.slots[s].sun_enu;
     const SunPosition truth_sun =
@@ -158,8 +167,10 @@ TEST_F(BerlinTiles, TileAtlasEqualsTheExactTestOnOneBundleAtEveryCellCentre) {
       EXPECT_GE(elevation_deg(sun), kLowSunMinDeg);
       EXPECT_LE(elevation_deg(sun), kLowSunMaxDeg);
     }
-    const std::size_t bad = mismatches(atlas.grid, atlas.shadows[s], exact, sun, compared);
-    const std::size_t off = mismatches(atlas.grid, own_only.compute(sun), exact, sun, unused);
+    const std::vector<std::uint8_t> truth = exact_at_centres(atlas.grid, exact, sun);
+    compared += truth.size();
+    const std::size_t bad = mismatches(atlas.grid, atlas.shadows[s], truth);
+    const std::size_t off = mismatches(atlas.grid, own_only.compute(sun), truth);
     EXPECT_EQ(bad, 0u) << id << " slot " << s;
     without_halo += off;
     std::cout << id << " slot " << format_iso8601(times[s]) << " elevation " << elevation_deg(sun)
@@ -169,6 +180,18 @@ TEST_F(BerlinTiles, TileAtlasEqualsTheExactTestOnOneBundleAtEveryCellCentre) {
   EXPECT_GT(without_halo, 0u) << id << ": the test cannot tell the halo from no halo";
   std::cout << id << ": " << compared << " cell centres compared, grid " << atlas.grid.nx << " x "
             << atlas.grid.ny << " x " << atlas.grid.nz << "\n";
+}
+
+TEST_F(BerlinTiles, TileAtlasEqualsTheExactTestOnOneBundleAtEveryCellCentre) {
+  expect_exact_at_every_cell_centre(kTile, atlas(), times());
+}
+
+TEST_F(BerlinTiles, ABusyTileEqualsTheExactTestAtLowSun) {
+  TileAtlasOptions options;
+  options.resolution_m = kCellM;
+  const std::vector<UtcTime> low = low_times();
+  expect_exact_at_every_cell_centre(
+      kBusyTile, build_tile_atlas(city_dir(), city_, kBusyTile, low, options), low);
 }
 
 TEST_F(BerlinTiles, TheGridCoversTheSquareAndItsTopIsAboveEverySlotsHalo) {
