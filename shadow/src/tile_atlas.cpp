@@ -7,15 +7,15 @@
 // that swept footprint (a superset, so the test is conservative) meets the square, the sweep cut
 // at halo_cap_m. Tiles are tested first with their bundle's bounding box (metadata only), then
 // the buildings of the tiles that pass, each building once (by id).
+#include "helio/shadow/city_atlas.hpp"
+
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/geodesy.hpp"
 #include "helio/mapping/georeference.hpp"
-#include "helio/shadow/city_atlas.hpp"
 #include "helio/shadow/sun.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -64,6 +64,14 @@ bool shadow_can_reach(const Eigen::AlignedBox3d& box, const Eigen::Vector3d& sun
   return Eigen::AlignedBox2d(swept.min() - slack, swept.max() + slack).intersects(square);
 }
 
+double checked_cap(double cap_m) {
+  if (!(cap_m > 0)) {
+    throw RangeError("city atlas: halo_cap_m must be a positive number of metres, got " +
+                     std::to_string(cap_m));
+  }
+  return cap_m;
+}
+
 Eigen::AlignedBox3d moved_box(const Eigen::AlignedBox3d& box, const Eigen::Isometry3d& move) {
   Eigen::AlignedBox3d out;
   if (box.isEmpty()) return out;
@@ -97,15 +105,11 @@ class HaloSource {
  public:
   HaloSource(const fs::path& city_dir, const mapping::CityManifest& city,
              const std::string& tile_id, double cap_m)
-      : city_dir_(city_dir),
+      : cap_m_(checked_cap(cap_m)),
+        city_dir_(city_dir),
         tile_(find_tile(city, tile_id)),
         own_(mapping::load_bundle(city_dir / tile_.file)),
-        frame_(tile_.origin),
-        cap_m_(cap_m) {
-    if (!(cap_m > 0)) {
-      throw RangeError("city atlas: halo_cap_m must be a positive number of metres, got " +
-                       std::to_string(cap_m));
-    }
+        frame_(tile_.origin) {
     const mapping::Georeference to_frame(city.crs, tile_.origin);
     for (const auto corner : {Eigen::AlignedBox2d::BottomLeft, Eigen::AlignedBox2d::BottomRight,
                               Eigen::AlignedBox2d::TopLeft, Eigen::AlignedBox2d::TopRight}) {
@@ -199,11 +203,11 @@ class HaloSource {
     nb.loaded = true;
   }
 
+  double cap_m_;
   fs::path city_dir_;
   const mapping::CityTile& tile_;
   mapping::CityBundle own_;
   mapping::LocalFrame frame_;
-  double cap_m_;
   Eigen::AlignedBox2d square_;
   double ground_z_ = 0;
   std::unordered_set<std::string> seen_;
