@@ -215,6 +215,10 @@ TEST_F(BerlinTiles, TheGridCoversTheSquareAndItsTopIsAboveEverySlotsHalo) {
   EXPECT_LT(g.x_max_m(), square.max().x() + g.resolution_m);
   EXPECT_LT(g.y_max_m(), square.max().y() + g.resolution_m);
   EXPECT_EQ(g.resolution_m, kCellM);
+  // The ground is the city's (z = 0 of every tile frame) or lower, below all the tile holds.
+  EXPECT_LE(g.z0_m, 0.0);
+  for (const auto& v : mapping::load_bundle(city_dir() / t.file).mesh.vertices)
+    ASSERT_LE(g.z0_m, v.z());
   // One top for all slots, above the highest vertex of every slot's halo.
   for (const AtlasSlot& slot : data.slots) {
     const mapping::CityMesh halo = gather_halo_mesh(city_dir(), city_, kTile, slot.sun_enu, 3000.0);
