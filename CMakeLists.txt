@@ -15,6 +15,9 @@ option(HELIO_BUILD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 include(cmake/HelioDependencies.cmake)
 include(cmake/HelioTargets.cmake)
+# OpenMPI (Debian's libopenmpi-dev): `helio atlas CITY` under mpirun or srun spreads its work
+# units over ranks (app/src/city_atlas_mpi.cpp, docs/cluster.md).
+find_package(MPI REQUIRED COMPONENTS CXX)
 
 # Layers, in dependency order: mapping <- shadow <- planning <- avoidance <- server <- app.
 add_subdirectory(mapping)

@@ -5,6 +5,8 @@ helio_add_library(app SOURCES ${HELIO_APP_SOURCES})
 helio_link_layer(app PUBLIC helio::server)
 # Cairo draws every plot (src/plot.cpp, SVG and PNG surfaces).
 helio_link_layer(app PRIVATE helio_octomap nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+# MPI is called only by src/city_atlas_mpi.cpp, and only when mpirun or srun started the process.
+helio_link_layer(app PRIVATE MPI::MPI_CXX)
 
 file(GLOB HELIO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(helio ${HELIO_CLI_SOURCES})

@@ -4,7 +4,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config ninja-build git
-  libpcl-dev libopenmpi-dev liboctomap-dev libdynamicedt3d-dev libcgal-dev libeigen3-dev
+  libpcl-dev libopenmpi-dev openmpi-bin liboctomap-dev libdynamicedt3d-dev libcgal-dev libeigen3-dev
   libassimp-dev libompl-dev libcitygml-dev libosmium2-dev zlib1g-dev libbz2-dev libexpat1-dev
   libproj-dev proj-data libgdal-dev liberfa-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
   libasio-dev libssl-dev libcairo2-dev clang-14 libfuzzer-14-dev libgtest-dev libgmock-dev libbenchmark-dev
