@@ -36,6 +36,18 @@ helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
 helio_add_test_suite(server helio_asio nlohmann_json::nlohmann_json)
 helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT)
 
+# `mpirun -np 2 helio atlas CITY` against the single-process run, and a SIGKILLed run resumed
+# (tests/app/mpi_city_atlas.sh, docs/cluster.md). Release build only: under ASan, OpenMPI's own
+# allocations kept until exit would be reported as leaks of every rank.
+if(NOT HELIO_SANITIZE)
+  add_test(NAME helio_mpi_city_atlas
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/app/mpi_city_atlas.sh $<TARGET_FILE:helio>
+                   ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/assets
+                   ${CMAKE_CURRENT_BINARY_DIR}/mpi_city_atlas_work)
+  set_tests_properties(helio_mpi_city_atlas PROPERTIES LABELS app TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "mpi_city_atlas: ok")
+endif()
+
 # Layering (tests/layering.cmake): no file includes a header of a higher layer, planning
 # reaches neither importers.hpp nor atlas.hpp. The two fixtures check that it can fail.
 add_test(NAME helio_layering

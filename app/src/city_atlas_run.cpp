@@ -179,6 +179,21 @@ UnitResult run_unit(const CityAtlasPlan& plan, std::size_t i) {
   return {std::move(u), true};
 }
 
+std::size_t remove_stale_temporaries(const CityAtlasPlan& plan) {
+  std::size_t removed = 0;
+  for (const auto& tile : plan.city.tiles) {
+    const fs::path dir = plan.request.out_dir / "tiles" / tile.id;
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) continue;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      const std::string name = entry.path().filename().string();
+      if (name.starts_with(".") && name.find(".atlas.tmp-") != std::string::npos)
+        removed += fs::remove(entry.path()) ? 1 : 0;
+    }
+  }
+  return removed;
+}
+
 CityAtlasRunResult finish_city_atlas(const CityAtlasPlan& plan,
                                      const std::vector<UnitResult>& results) {
   CityAtlasRunResult out;
@@ -204,6 +219,7 @@ CityAtlasRunResult run_city_atlas_local(const CityAtlasRequest& request,
                                         const UnitProgress& progress) {
   const CityAtlasPlan plan = plan_city_atlas(request);
   fs::create_directories(request.out_dir);
+  remove_stale_temporaries(plan);
   std::vector<UnitResult> results(plan.manifest.units.size());
   std::size_t done = 0;
   for (const std::size_t i : plan.order) {

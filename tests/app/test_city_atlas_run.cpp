@@ -176,10 +176,15 @@ TEST_F(CityAtlasRun, ResumedRunRebuildsOnlyMissingCorruptAndWrongUnitsToTheSameB
   }
   fs::copy_file(out / units[0].file, out / wrong, fs::copy_options::overwrite_existing);
   fs::remove(out / shadow::kCityAtlasManifestFile);  // as after a run killed before the end
+  // and the temporary sibling a write killed half-way leaves
+  const fs::path stale =
+      (out / deleted).parent_path() / ("." + fs::path(deleted).filename().string() + ".tmp-1-0-x");
+  std::ofstream(stale) << "half a unit";
 
   const CityAtlasRunResult again = run_city_atlas_local(request(out));
   EXPECT_EQ(again.computed, 3u);
   EXPECT_EQ(again.skipped, units.size() - 3);
+  EXPECT_FALSE(fs::exists(stale));
   for (const auto& u : units) {
     EXPECT_EQ(helio::test::read_file(out / u.file), bytes[u.file]) << u.file;
     const bool rebuilt = u.file == deleted || u.file == corrupt || u.file == wrong;
