@@ -230,7 +230,11 @@ CityAtlasRunResult run_city_atlas_local(const CityAtlasRequest& request,
 }
 
 bool launched_by_mpi() {
-  return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMIX_RANK") != nullptr;
+  // mpirun (OpenMPI's launcher), srun --mpi=pmix, srun --mpi=pmi2.
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK"}) {
+    if (std::getenv(name) != nullptr) return true;
+  }
+  return false;
 }
 
 CityAtlasRunResult run_city_atlas(const CityAtlasRequest& request, const UnitProgress& progress) {

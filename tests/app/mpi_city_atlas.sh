@@ -3,6 +3,7 @@
 # file byte-identical and the same atlas.json apart from cpu_s; then a run killed with SIGKILL
 # part-way (every process of it), one unit file deleted and one corrupted, and the run started
 # again: it computes exactly the missing and corrupt units and ends with identical files.
+# Also: --top is refused for a city.
 # Usage: mpi_city_atlas.sh HELIO MPIEXEC ASSETS_DIR WORK_DIR
 set -euo pipefail
 SECONDS=0
@@ -41,6 +42,10 @@ grep -q "units       $units_total (computed $units_total, skipped 0)" single.out
   fail "single run: $(cat single.out)"
 grep -q "ranks       1" single.out || fail "single run did not run as one process"
 [ "$(unit_files single)" -eq $units_total ] || fail "single run wrote $(unit_files single) unit files"
+
+# --top and --extent are a single bundle's options
+if "$helio" "${atlas[@]}" --top 50 --out refused >refused.out 2>&1; then fail "--top accepted for a city"; fi
+grep -q "are for a single bundle" refused.out || fail "--top for a city: $(cat refused.out)"
 
 "${mpirun[@]}" "$helio" "${atlas[@]}" --out mpi >mpi.out 2>mpi.err || { cat mpi.err; fail "mpirun"; }
 grep -q "ranks       2" mpi.out || fail "mpirun -np 2: $(cat mpi.out)"

@@ -236,11 +236,15 @@ TEST_F(CityAtlasRun, AnotherCitysAtlasDirectoryBadOptionsAndNightAreRefused) {
 TEST(CityAtlasLaunch, MpiOnlyWhenMpirunOrSrunStartedTheProcess) {
   // This suite runs without mpirun: run_city_atlas must not initialise MPI here.
   ASSERT_EQ(std::getenv("OMPI_COMM_WORLD_SIZE"), nullptr);
+  ASSERT_EQ(std::getenv("PMIX_RANK"), nullptr);
+  ASSERT_EQ(std::getenv("PMI_RANK"), nullptr);
   EXPECT_FALSE(launched_by_mpi());
-  ::setenv("PMIX_RANK", "0", 1);
-  EXPECT_TRUE(launched_by_mpi());
-  ::unsetenv("PMIX_RANK");
-  EXPECT_FALSE(launched_by_mpi());
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK"}) {
+    ::setenv(name, "0", 1);
+    EXPECT_TRUE(launched_by_mpi()) << name;
+    ::unsetenv(name);
+    EXPECT_FALSE(launched_by_mpi()) << name;
+  }
 }
 
 }  // namespace

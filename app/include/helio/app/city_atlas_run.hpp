@@ -107,8 +107,8 @@ CityAtlasRunResult run_city_atlas_local(const CityAtlasRequest& request,
 CityAtlasRunResult run_city_atlas_mpi(const CityAtlasRequest& request,
                                       const UnitProgress& progress = {});
 
-/// True when the environment says mpirun or srun started this process (OMPI_COMM_WORLD_SIZE
-/// or PMIX_RANK set).
+/// True when the environment says mpirun or srun started this process (OMPI_COMM_WORLD_SIZE,
+/// PMIX_RANK or PMI_RANK set).
 bool launched_by_mpi();
 
 /// run_city_atlas_mpi when launched_by_mpi(), else run_city_atlas_local.
