@@ -222,10 +222,8 @@ CityAtlasRunResult run_city_atlas_mpi(const CityAtlasRequest& request,
   // Every rank plans from the same files; a failure there (bad city, an atlas of another
   // city) is the same on every rank, so each throws its own error without a hang.
   CityAtlasPlan plan = plan_city_atlas(request);
-  if (mpi.rank() == 0) {
-    fs::create_directories(request.out_dir);
-    remove_stale_temporaries(plan);  // before any rank writes: the broadcast below waits for it
-  }
+  // Before any rank writes: the broadcast below waits for it.
+  if (mpi.rank() == 0) prepare_output(plan);
   std::string fingerprint = plan_fingerprint(plan);
   unsigned long long length = fingerprint.size();
   MPI_Bcast(&length, 1, MPI_UNSIGNED_LONG_LONG, 0, MPI_COMM_WORLD);

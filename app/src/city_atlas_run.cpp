@@ -145,7 +145,7 @@ std::optional<shadow::CityAtlasUnit> verify_unit_file(const CityAtlasPlan& plan,
     }
     if (atlas.grid().resolution_m != plan.manifest.resolution_m)
       return fail(file.string() + ": another resolution");
-  } catch (const InputError& e) {
+  } catch (const Error& e) {  // InputError for a broken file; any refusal means "rebuild"
     return fail(e.what());
   }
   shadow::CityAtlasUnit out = u;
@@ -164,7 +164,7 @@ UnitResult run_unit(const CityAtlasPlan& plan, std::size_t i) {
   if (auto kept = verify_unit_file(plan, i)) return {std::move(*kept), false};
   shadow::CityAtlasUnit u = plan.manifest.units.at(i);
   const fs::path file = plan.request.out_dir / u.file;
-  fs::create_directories(file.parent_path());
+  fs::create_directories(file.parent_path());  // prepare_output made it; cheap when it exists
   const auto first = plan.manifest.slot_times.begin() + static_cast<std::ptrdiff_t>(u.first_slot);
   const std::vector<shadow::UtcTime> times(first,
                                            first + static_cast<std::ptrdiff_t>(u.slot_count));
@@ -179,12 +179,11 @@ UnitResult run_unit(const CityAtlasPlan& plan, std::size_t i) {
   return {std::move(u), true};
 }
 
-std::size_t remove_stale_temporaries(const CityAtlasPlan& plan) {
+std::size_t prepare_output(const CityAtlasPlan& plan) {
   std::size_t removed = 0;
   for (const auto& tile : plan.city.tiles) {
     const fs::path dir = plan.request.out_dir / "tiles" / tile.id;
-    std::error_code ec;
-    if (!fs::is_directory(dir, ec)) continue;
+    fs::create_directories(dir);
     for (const auto& entry : fs::directory_iterator(dir)) {
       const std::string name = entry.path().filename().string();
       if (name.starts_with(".") && name.find(".atlas.tmp-") != std::string::npos)
@@ -218,8 +217,7 @@ CityAtlasRunResult finish_city_atlas(const CityAtlasPlan& plan,
 CityAtlasRunResult run_city_atlas_local(const CityAtlasRequest& request,
                                         const UnitProgress& progress) {
   const CityAtlasPlan plan = plan_city_atlas(request);
-  fs::create_directories(request.out_dir);
-  remove_stale_temporaries(plan);
+  prepare_output(plan);
   std::vector<UnitResult> results(plan.manifest.units.size());
   std::size_t done = 0;
   for (const std::size_t i : plan.order) {

@@ -89,10 +89,11 @@ struct CityAtlasRunResult {
 /// Called on the single process or rank 0 after each unit: (units done, units total).
 using UnitProgress = std::function<void(std::size_t, std::size_t)>;
 
-/// Removes the temporary siblings (".<unit>.atlas.tmp-...") that a run killed while writing a
-/// unit left in the tiles' directories of the output; returns how many. Called before the
-/// units are handed out, so it never meets a live write of this run.
-std::size_t remove_stale_temporaries(const CityAtlasPlan& plan);
+/// Creates the output's directory of every tile and removes the temporary siblings
+/// (".<unit>.atlas.tmp-...") that a run killed while writing a unit left there; returns how
+/// many it removed. Called once before the units are handed out, so it never meets a live
+/// write of this run.
+std::size_t prepare_output(const CityAtlasPlan& plan);
 
 /// Fills the manifest's units from `results` (indexed like plan.manifest.units), writes
 /// atlas.json last, and counts computed and skipped units.
