@@ -17,9 +17,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// Cap of the shadow-length factor cot(elevation) in the cost estimate: below about 6 degrees
-/// the halo's cap, not the sun, bounds how far shadows are followed.
-constexpr double kMaxShadowLengthFactor = 10.0;
+/// CPU cost of one slot of a tile's atlas: per column (every column is encoded) and per
+/// triangle of the tile's mesh, seconds; the least-squares fit over 16 units of the Berlin
+/// files at 1 km tiles and 1 m cells (docs/cluster.md, "Expected wall time").
+constexpr double kSlotCpuPerColumnS = 23.2e-9;
+constexpr double kSlotCpuPerTriangleS = 4.19e-6;
 
 /// The tile whose square's centre is nearest the centre of the city's bounds (ties: the first
 /// in the manifest): its frame's origin decides which slots are daylight.
@@ -62,14 +64,6 @@ std::vector<shadow::CityAtlasUnit> previous_units(const fs::path& out_dir,
   return std::move(old.units);
 }
 
-/// Cost of one slot of a tile, relative: every column is encoded, and each triangle's shadow
-/// prism covers more columns the lower the sun (cot of the elevation).
-double slot_cost(double columns, double triangles, const Eigen::Vector3d& sun_enu) {
-  const double z = std::clamp(sun_enu.z(), 1e-6, 1.0);
-  const double cot = std::sqrt(std::max(0.0, 1 - z * z)) / z;
-  return columns + triangles * (1 + std::min(cot, kMaxShadowLengthFactor));
-}
-
 }  // namespace
 
 CityAtlasPlan plan_city_atlas(const CityAtlasRequest& request) {
@@ -106,9 +100,9 @@ CityAtlasPlan plan_city_atlas(const CityAtlasRequest& request) {
       u.slot_count = std::min(request.slots_per_unit, slots.size() - first);
       u.file = "tiles/" + tile.id + "/" + std::to_string(u.first_slot) + "_" +
                std::to_string(u.slot_count) + ".atlas";
-      double cost = 0;
-      for (std::size_t k = first; k < first + u.slot_count; ++k)
-        cost += slot_cost(side * side, static_cast<double>(meta.triangles), slots[k].sun_enu);
+      const double slot_cpu_s =
+          kSlotCpuPerColumnS * side * side + kSlotCpuPerTriangleS * meta.triangles;
+      const double cost = slot_cpu_s * static_cast<double>(u.slot_count);
       m.units.push_back(std::move(u));
       plan.unit_bundle_id.push_back(meta.bundle_id);
       plan.unit_cost.push_back(cost);

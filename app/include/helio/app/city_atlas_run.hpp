@@ -50,7 +50,7 @@ struct CityAtlasPlan {
   /// Header of the manifest and the units (tile, slots, file); sha256, bytes and cpu_s empty.
   shadow::CityAtlasManifest manifest;
   std::vector<std::string> unit_bundle_id;  ///< Per unit: the bundle id of its tile.
-  std::vector<double> unit_cost;            ///< Per unit: estimated cost (relative units).
+  std::vector<double> unit_cost;            ///< Per unit: estimated CPU time, seconds.
   std::vector<std::size_t> order;           ///< Unit indices, largest estimated cost first.
   /// The units of atlas.json as found before the run (cpu_s of units kept from it).
   std::vector<shadow::CityAtlasUnit> previous_units;
