@@ -3,7 +3,7 @@
 # file byte-identical and the same atlas.json apart from cpu_s; then a run killed with SIGKILL
 # part-way (every process of it), one unit file deleted and one corrupted, and the run started
 # again: it computes exactly the missing and corrupt units and ends with identical files.
-# Also: --top is refused for a city.
+# Also: --top is refused for a city, and a unit that fails stops the run with its name.
 # Usage: mpi_city_atlas.sh HELIO MPIEXEC ASSETS_DIR WORK_DIR
 set -euo pipefail
 SECONDS=0
@@ -93,4 +93,18 @@ kept=$((existing - 2))
 grep -q "computed $((units_total - kept)), skipped $kept" resumed.out ||
   fail "resumed run: want computed $((units_total - kept)), skipped $kept; got $(grep units resumed.out)"
 same_atlas single killed
+# A unit that cannot be built (its tile's mesh.ply removed) fails the run on whichever rank
+# had it, after every rank has stopped (no hang): exit status 2, the unit named, no atlas.json.
+cp -r city broken_city
+broken_tile=$(ls broken_city/tiles | head -1)
+rm "broken_city/tiles/$broken_tile/mesh.ply"
+status=0
+timeout 120 "${mpirun[@]}" "$helio" atlas broken_city --start 2024-06-21T04:00Z \
+  --end 2024-06-21T18:00Z --step 1h --resolution 2 --slots-per-unit 15 --out broken \
+  >broken.out 2>broken.err || status=$?
+[ $status -eq 2 ] || fail "a failing unit: exit status $status, want 2: $(tail -3 broken.err)"
+grep -q "unit tiles/$broken_tile/0_15.atlas failed on rank" broken.err ||
+  fail "a failing unit is not named: $(grep error broken.err | head -2)"
+[ -e broken/atlas.json ] && fail "a run with a failed unit wrote atlas.json"
+
 echo "mpi_city_atlas: ok in ${SECONDS} s (killed with $existing of $units_total units on disk, resumed computing $((units_total - kept)))"
