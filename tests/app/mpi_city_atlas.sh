@@ -3,7 +3,8 @@
 # file byte-identical and the same atlas.json apart from cpu_s; then a run killed with SIGKILL
 # part-way (every process of it), one unit file deleted and one corrupted, and the run started
 # again: it computes exactly the missing and corrupt units and ends with identical files.
-# Also: --top is refused for a city, and a unit that fails stops the run with its name.
+# Also: --top is refused for a city, a unit that fails stops the run with its name, and ranks
+# that plan different work stop before any unit.
 # Usage: mpi_city_atlas.sh HELIO MPIEXEC ASSETS_DIR WORK_DIR
 set -euo pipefail
 SECONDS=0
@@ -106,5 +107,15 @@ timeout 120 "${mpirun[@]}" "$helio" atlas broken_city --start 2024-06-21T04:00Z 
 grep -q "unit tiles/$broken_tile/0_15.atlas failed on rank" broken.err ||
   fail "a failing unit is not named: $(grep error broken.err | head -2)"
 [ -e broken/atlas.json ] && fail "a run with a failed unit wrote atlas.json"
+
+# Ranks that plan different work (here: rank 1 given another --end, by mpirun's MPMD form)
+# stop before any unit, every rank with the error.
+status=0
+timeout 120 "$mpiexec" --oversubscribe -np 1 "$helio" "${atlas[@]}" --out mixed : \
+  -np 1 "$helio" "${atlas[@]/18:00Z/17:00Z}" --out mixed >mixed.out 2>mixed.err || status=$?
+[ $status -eq 2 ] || fail "ranks with different plans: exit status $status, want 2"
+grep -q "the ranks read different cities or plans" mixed.err ||
+  fail "ranks with different plans: $(grep error mixed.err | head -2)"
+[ "$(unit_files mixed)" -eq 0 ] || fail "ranks with different plans wrote units"
 
 echo "mpi_city_atlas: ok in ${SECONDS} s (killed with $existing of $units_total units on disk, resumed computing $((units_total - kept)))"
