@@ -3,7 +3,7 @@
 # file byte-identical and the same atlas.json apart from cpu_s; then a run killed with SIGKILL
 # part-way (every process of it), one unit file deleted and one corrupted, and the run started
 # again: it computes exactly the missing and corrupt units and ends with identical files.
-# Also: --top is refused for a city, a unit that fails stops the run with its name, and ranks
+# Also: --top and --extent are refused for a city, a unit that fails stops the run with its name, and ranks
 # that plan different work stop before any unit.
 # Usage: mpi_city_atlas.sh HELIO MPIEXEC ASSETS_DIR WORK_DIR
 set -euo pipefail
@@ -47,6 +47,10 @@ grep -q "ranks       1" single.out || fail "single run did not run as one proces
 # --top and --extent are a single bundle's options
 if "$helio" "${atlas[@]}" --top 50 --out refused >refused.out 2>&1; then fail "--top accepted for a city"; fi
 grep -q "are for a single bundle" refused.out || fail "--top for a city: $(cat refused.out)"
+if "$helio" "${atlas[@]}" --extent 0,0,10,10 --out refused >refused.out 2>&1; then
+  fail "--extent accepted for a city"
+fi
+grep -q "are for a single bundle" refused.out || fail "--extent for a city: $(cat refused.out)"
 
 "${mpirun[@]}" "$helio" "${atlas[@]}" --out mpi >mpi.out 2>mpi.err || { cat mpi.err; fail "mpirun"; }
 grep -q "ranks       2" mpi.out || fail "mpirun -np 2: $(cat mpi.out)"
