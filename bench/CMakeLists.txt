@@ -1,4 +1,8 @@
 # Benchmarks: Google Benchmark programs and driver programs; results in docs/performance.md.
+# The synthetic city library (bench/synthetic) is added by the tests when they are built.
+if(NOT TARGET helio_synthetic_city_lib)
+  add_subdirectory(synthetic)
+endif()
 file(GLOB HELIO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(source ${HELIO_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
@@ -8,3 +12,4 @@ foreach(source ${HELIO_BENCH_SOURCES})
                                         nlohmann_json::nlohmann_json helio_octomap)
   target_compile_definitions(${name} PRIVATE HELIO_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 endforeach()
+target_link_libraries(helio_synthetic_city PRIVATE helio_synthetic_city_lib)

@@ -30,6 +30,11 @@ endfunction()
 helio_add_test_suite(mapping CGAL::CGAL nlohmann_json::nlohmann_json)
 # The geodesy and city tests check against PROJ and ERFA directly (independent conversions).
 target_link_libraries(helio_mapping_tests PRIVATE PROJ::proj PkgConfig::ERFA GDAL::GDAL)
+# The synthetic city generator (bench/synthetic, only the standard library) is tested here.
+if(NOT TARGET helio_synthetic_city_lib)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/bench/synthetic ${PROJECT_BINARY_DIR}/synthetic_city)
+endif()
+target_link_libraries(helio_mapping_tests PRIVATE helio_synthetic_city_lib)
 helio_add_test_suite(shadow CGAL::CGAL nlohmann_json::nlohmann_json assimp::assimp PkgConfig::ERFA)
 helio_add_test_suite(planning nlohmann_json::nlohmann_json)
 helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
