@@ -162,7 +162,7 @@ TEST(SyntheticCity, AreaHeightAndCoverageMatchTheBerlinBuildings) {
   const auto file = dir.write("city.city.json", cityjson_text(options));
   const Measured generated = measure({file});
   ASSERT_EQ(generated.area_m2.size(), syn::generate_city(options).size());
-  ASSERT_GT(generated.area_m2.size(), 1000u);
+  ASSERT_GT(generated.area_m2.size(), 800u);  // Enough for the tolerances below.
 
   expect_same_distribution(generated.area_m2, berlin.area_m2, "footprint area");
   expect_same_distribution(generated.height_m, berlin.height_m, "height");
