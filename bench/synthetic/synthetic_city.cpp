@@ -176,8 +176,12 @@ Draft fill_block(Random& rng, std::int64_t bx0, std::int64_t by0, std::int64_t b
     }
     if (pending.w > bx1 - bx0 || pending.d > by1 - by0) {
       if (cx != bx0 || ry != by0) return pending;  // Try it in the next, empty, block.
-      if (++redraws > kMaxRedraws) return pending;
-      pending = draw_building(rng);  // Larger than this whole block.
+      // Larger than this whole block. A sliver at the city's edge stays empty (redrawing there
+      // would favour small buildings); a full-size block draws again, which only footprints
+      // with a side over kBlockMinM (areas over about 9,000 m^2) can cause.
+      const bool full_size = bx1 - bx0 >= to_mm(kBlockMinM) && by1 - by0 >= to_mm(kBlockMinM);
+      if (!full_size || ++redraws > kMaxRedraws) return pending;
+      pending = draw_building(rng);
       continue;
     }
     if (cx + pending.w > bx1) {  // A new row.
