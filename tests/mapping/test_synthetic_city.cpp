@@ -217,6 +217,7 @@ TEST(SyntheticCity, EveryBuildingOfAGeneratedCityImportsIntoTiles) {
   EXPECT_EQ(run.err.find("warning"), std::string::npos) << run.err;
   std::ifstream in(city / "city.json");
   const auto manifest = nlohmann::json::parse(in);
+  EXPECT_EQ(manifest["crs"], "EPSG:25833");
   std::size_t owned = 0;
   for (const auto& tile : manifest["tiles"]) {
     owned += tile["buildings"].get<std::size_t>();
