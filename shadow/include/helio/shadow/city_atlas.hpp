@@ -33,7 +33,7 @@ struct CityAtlasUnit {
   std::string file;    ///< Relative to ATLASDIR: "tiles/<tile id>/<first>_<count>.atlas".
   std::string sha256;  ///< Of the file's bytes.
   std::uint64_t bytes = 0;
-  double cpu_s = 0;  ///< Thread CPU time the unit took to build, seconds (for cost estimates).
+  double cpu_s = 0;  ///< CPU time of the process (all its threads) over the unit, seconds.
 };
 
 /// What ATLASDIR/atlas.json holds.
