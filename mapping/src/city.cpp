@@ -1,11 +1,14 @@
-// A city of tiles: sources read whole, buildings assigned to grid squares by the centre of
-// their footprint's box, each tile imported as a bundle in its own frame with the buildings
-// of neighbours that reach in.
+// A city of tiles: buildings assigned to grid squares by the centre of their footprint's box,
+// each tile imported as a bundle in its own frame with the buildings of neighbours that reach
+// in. CityGML/CityJSON sources are read whole (a file is about a tile); OSM files are streamed
+// (stream_osm): a first pass keeps only each building's footprint points, then each tile
+// streams the file again and builds only its own buildings and the neighbours reaching in.
 #include "helio/mapping/city.hpp"
 
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
 #include "helio/mapping/georeference.hpp"
+#include "helio/mapping/importers.hpp"
 
 #include <proj.h>
 
@@ -148,19 +151,153 @@ Eigen::AlignedBox2d square_in_frame(const Georeference& g, const Eigen::AlignedB
   return box;
 }
 
+/// The WGS 84 UTM zone (EPSG:326zz north, 327zz south) of the centre of the sources' extent.
+std::string utm_zone_of(const std::vector<LoadedSource>& sources, const std::string& crs) {
+  const Georeference to_geo(crs, GeoPoint{0, 0, 0});
+  Eigen::AlignedBox2d box;  // (lon, lat) degrees
+  for (const auto& s : sources)
+    for (const auto& b : s.model.buildings)
+      for (const auto& v : b.vertices) {
+        const GeoPoint g = to_geo.to_geographic(v);
+        box.extend(Eigen::Vector2d(g.lon_deg, g.lat_deg));
+      }
+  if (box.isEmpty()) throw InputError("no buildings in the sources");
+  constexpr double kUtmZoneWidthDeg = 6.0;
+  const int zone = static_cast<int>(std::floor((box.center().x() + 180.0) / kUtmZoneWidthDeg)) + 1;
+  return "EPSG:" + std::to_string((box.center().y() >= 0 ? 32600 : 32700) + zone);
+}
+
+/// Projects buildings from the geographic `crs` into the projected `utm` with PROJ, heights
+/// kept.
+void project_buildings(std::vector<Building>& buildings, const std::string& crs,
+                       const std::string& utm) {
+  const Georeference to_geo(crs, GeoPoint{0, 0, 0});
+  PJ_CONTEXT* ctx = proj_context_create();
+  proj_context_set_enable_network(ctx, 0);
+  PJ* p = proj_create_crs_to_crs(ctx, "EPSG:4326", utm.c_str(), nullptr);
+  if (!p) {
+    proj_context_destroy(ctx);
+    throw CrsError("PROJ cannot project WGS 84 to " + utm);
+  }
+  for (auto& b : buildings)
+    for (auto& v : b.vertices) {
+      const GeoPoint g = to_geo.to_geographic(v);
+      const PJ_COORD r = proj_trans(p, PJ_FWD, proj_coord(g.lat_deg, g.lon_deg, 0, 0));
+      v = Eigen::Vector3d(r.v[0], r.v[1], g.h_m);
+    }
+  proj_destroy(p);
+  proj_context_destroy(ctx);
+}
+
+/// Projects geographic sources (OSM's lon/lat) into the UTM zone of their centre so that they
+/// can be tiled in metres; returns that CRS.
+std::string project_to_utm(std::vector<LoadedSource>& sources, const std::string& crs) {
+  const std::string utm = utm_zone_of(sources, crs);
+  for (auto& s : sources) {
+    project_buildings(s.model.buildings, crs, utm);
+    s.crs = utm;
+    s.model.crs = utm;
+  }
+  return utm;
+}
+
+/// True for the files read_city_file gives to the OSM reader by their name.
+bool is_osm_name(const fs::path& p) {
+  std::string n = p.filename().string();
+  std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return std::tolower(c); });
+  for (const char* ext : {".osm", ".pbf", ".osm.bz2", ".osm.gz"}) {
+    const std::string e(ext);
+    if (n.size() >= e.size() && n.compare(n.size() - e.size(), e.size(), e) == 0) return true;
+  }
+  return false;
+}
+
+/// How a source is held: whole, or streamed with only its buildings' ids (and, until the
+/// tiles are planned, their footprint points) in memory.
+struct SourceReading {
+  bool streamed = false;
+  std::string file_crs;  ///< The CRS the file's coordinates are in, before any projection.
+};
+
+/// Reads an OSM file as a footprint skeleton: each building's id, parent and bottom vertices
+/// (the mesh's even vertices: read_osm puts a bottom and a top vertex in every column), so
+/// the same boxes and lowest vertex as the whole mesh, without triangles or tops. Falls back
+/// to reading whole when the file is not sorted.
+LoadedSource read_skeleton(const fs::path& path, const ImportOptions& options,
+                           SourceReading& reading) {
+  std::cerr << "helio: streaming " << path.string() << " (first pass: footprints)\n";
+  LoadedSource l{{}, "", {path.string(), sha256_file(path), ""}};
+  auto keep_footprint = [&](Building&& b) {
+    Building k;
+    k.id = std::move(b.id);
+    k.parent_id = std::move(b.parent_id);
+    k.vertices.reserve(b.vertices.size() / 2);
+    for (std::size_t i = 0; i < b.vertices.size(); i += 2) k.vertices.push_back(b.vertices[i]);
+    l.model.buildings.push_back(std::move(k));
+  };
+  if (!stream_osm(path, options, nullptr, keep_footprint, &l.model)) {
+    reading.streamed = false;
+    return read_source(path, options);
+  }
+  reading.streamed = true;
+  l.crs = options.crs_override.empty() ? l.model.crs : options.crs_override;
+  l.info.format = l.model.format;
+  return l;
+}
+
+/// The buildings of a streamed source with the given ids, by id, in the city's CRS.
+std::map<std::string, Building> stream_buildings(const LoadedSource& source,
+                                                 const SourceReading& reading,
+                                                 const std::set<std::string>& ids,
+                                                 const CityImportRequest& r) {
+  std::vector<Building> got;
+  const bool sorted = stream_osm(
+      source.info.path, r.options, [&](const std::string& id) { return ids.count(id) > 0; },
+      [&](Building&& b) { got.push_back(std::move(b)); }, nullptr);
+  if (!sorted) throw InputError(source.info.path + ": the file changed while it was imported");
+  if (reading.file_crs != source.crs) project_buildings(got, reading.file_crs, source.crs);
+  std::map<std::string, Building> out;
+  for (auto& b : got) out.emplace(b.id, std::move(b));
+  return out;
+}
+
 /// Imports one tile: the sources cut down to the tile's buildings, in the tile's frame.
-CityBundle build_tile(const std::vector<LoadedSource>& sources, const std::vector<Unit>& units,
-                      const TilePlan& plan, const CityTile& tile, const CityImportRequest& r) {
+/// Streamed sources are read again for just these buildings; `held` is set to the number of
+/// buildings in memory while the tile is built (the whole sources' and the tile's streamed).
+CityBundle build_tile(const std::vector<LoadedSource>& sources,
+                      const std::vector<SourceReading>& readings, const std::vector<Unit>& units,
+                      const TilePlan& plan, const CityTile& tile, const CityImportRequest& r,
+                      std::size_t& held) {
+  std::vector<std::set<std::string>> wanted(sources.size());
+  for (const auto* list : {&plan.owned, &plan.neighbours})
+    for (std::size_t u : *list)
+      for (const auto& [s, b] : units[u].meshes)
+        if (readings[s].streamed) wanted[s].insert(sources[s].model.buildings[b].id);
+  std::vector<std::map<std::string, Building>> fetched(sources.size());
+  held = 0;
+  for (std::size_t s = 0; s < sources.size(); ++s) {
+    if (!wanted[s].empty()) fetched[s] = stream_buildings(sources[s], readings[s], wanted[s], r);
+    held += readings[s].streamed ? fetched[s].size() : sources[s].model.buildings.size();
+  }
   std::vector<LoadedSource> cut(sources.size());
   std::vector<std::string> neighbour_ids;
   auto take = [&](std::size_t u, bool neighbour) {
     for (const auto& [s, b] : units[u].meshes) {
-      cut[s].model.buildings.push_back(sources[s].model.buildings[b]);
-      if (neighbour) neighbour_ids.push_back(sources[s].model.buildings[b].id);
+      const std::string& id = sources[s].model.buildings[b].id;
+      if (readings[s].streamed) {
+        const auto it = fetched[s].find(id);
+        if (it == fetched[s].end())
+          throw InputError(sources[s].info.path + ": " + id + " not found in the second pass");
+        cut[s].model.buildings.push_back(std::move(it->second));
+      } else {
+        cut[s].model.buildings.push_back(sources[s].model.buildings[b]);
+      }
+      if (neighbour) neighbour_ids.push_back(id);
     }
   };
   for (std::size_t u : plan.owned) take(u, false);
   for (std::size_t u : plan.neighbours) take(u, true);
+  fetched.clear();
   std::vector<LoadedSource> used;
   for (std::size_t s = 0; s < sources.size(); ++s) {
     if (cut[s].model.buildings.empty()) continue;
@@ -179,43 +316,6 @@ CityBundle build_tile(const std::vector<LoadedSource>& sources, const std::vecto
   CityBundle bundle = import_sources(std::move(used), ir);
   bundle.metadata.neighbour_buildings = std::move(neighbour_ids);
   return bundle;
-}
-
-/// Projects geographic sources (OSM's lon/lat) into the WGS 84 UTM zone of their centre with
-/// PROJ, heights kept, so that they can be tiled in metres; returns that CRS.
-std::string project_to_utm(std::vector<LoadedSource>& sources, const std::string& crs) {
-  const Georeference to_geo(crs, GeoPoint{0, 0, 0});
-  Eigen::AlignedBox2d box;  // (lon, lat) degrees
-  for (const auto& s : sources)
-    for (const auto& b : s.model.buildings)
-      for (const auto& v : b.vertices) {
-        const GeoPoint g = to_geo.to_geographic(v);
-        box.extend(Eigen::Vector2d(g.lon_deg, g.lat_deg));
-      }
-  if (box.isEmpty()) throw InputError("no buildings in the sources");
-  constexpr double kUtmZoneWidthDeg = 6.0;
-  const int zone = static_cast<int>(std::floor((box.center().x() + 180.0) / kUtmZoneWidthDeg)) + 1;
-  const std::string utm = "EPSG:" + std::to_string((box.center().y() >= 0 ? 32600 : 32700) + zone);
-  PJ_CONTEXT* ctx = proj_context_create();
-  proj_context_set_enable_network(ctx, 0);
-  PJ* p = proj_create_crs_to_crs(ctx, "EPSG:4326", utm.c_str(), nullptr);
-  if (!p) {
-    proj_context_destroy(ctx);
-    throw CrsError("PROJ cannot project WGS 84 to " + utm);
-  }
-  for (auto& s : sources) {
-    for (auto& b : s.model.buildings)
-      for (auto& v : b.vertices) {
-        const GeoPoint g = to_geo.to_geographic(v);
-        const PJ_COORD r = proj_trans(p, PJ_FWD, proj_coord(g.lat_deg, g.lon_deg, 0, 0));
-        v = Eigen::Vector3d(r.v[0], r.v[1], g.h_m);
-      }
-    s.crs = utm;
-    s.model.crs = utm;
-  }
-  proj_destroy(p);
-  proj_context_destroy(ctx);
-  return utm;
 }
 
 /// The CRS all sources share (CrsError when they differ); geographic sources are projected
@@ -318,11 +418,18 @@ std::vector<fs::path> expand_sources(const std::vector<fs::path>& args) {
 
 CityImportResult import_tiled_city(const CityImportRequest& request, const fs::path& out) {
   check_request(request, out);
-  std::vector<LoadedSource> sources;
-  for (const auto& p : expand_sources(request.sources)) {
-    sources.push_back(read_source(p, request.options));
-  }
   CityImportResult result;
+  std::vector<LoadedSource> sources;
+  std::vector<SourceReading> readings;
+  for (const auto& p : expand_sources(request.sources)) {
+    SourceReading reading;
+    sources.push_back(request.stream_osm && is_osm_name(p)
+                          ? read_skeleton(p, request.options, reading)
+                          : read_source(p, request.options));
+    reading.file_crs = sources.back().crs;
+    readings.push_back(reading);
+    if (reading.streamed) ++result.streamed_sources;
+  }
   CityManifest& m = result.manifest;
   m.crs = common_crs(sources);
   m.tile_size_m = request.tile_size_m;
@@ -338,6 +445,10 @@ CityImportResult import_tiled_city(const CityImportRequest& request, const fs::p
   for (const auto& t : old.tiles) old_digests[t.id] = t.input_digest;
   const Georeference to_geo(m.crs, GeoPoint{0, 0, 0});
   const double frame_h = lowest_vertex(sources);
+  // Planned: the streamed sources' footprints are no longer needed, only their ids.
+  for (std::size_t s = 0; s < sources.size(); ++s)
+    if (readings[s].streamed)
+      for (auto& b : sources[s].model.buildings) b.vertices = {};
   fs::create_directories(out / kTilesDir);
   for (const auto& [key, tp] : plan) {
     CityTile t = describe_tile(key, tp, units, sources, to_geo, request, frame_h);
@@ -352,7 +463,9 @@ CityImportResult import_tiled_city(const CityImportRequest& request, const fs::p
                          fs::exists(out / t.file / "metadata.json");
     if (!current) {
       std::cerr << "helio: building tile " << t.id << "\n";
-      write_bundle(build_tile(sources, units, tp, t, request), out / t.file);
+      std::size_t held = 0;
+      write_bundle(build_tile(sources, readings, units, tp, t, request, held), out / t.file);
+      result.max_buildings_held = std::max(result.max_buildings_held, held);
       ++result.tiles_rebuilt;
     }
     m.tiles.push_back(std::move(t));

@@ -12,8 +12,12 @@
 // memory once, sorted by (type, id) the way osmium orders objects, and then run through the
 // node-location index (separate indexes for positive and negative ids) and the multipolygon
 // manager in that order, so ways never come before their nodes.
-// GCC 12 false positive inside osmium's AreaBuilder::set_user (strlen on the user name of
-// an object it has just copied), reported at our instantiation: silence it for this file.
+//
+// stream_osm reads a file whose nodes and ways are sorted (PBF extracts are) without that
+// buffer: relations first, then nodes and ways in one pass through the same index and manager, each
+// building handed over as it is assembled; a tiled city reads big OSM files this way
+// (docs/city.md). GCC 12 false positive inside osmium's AreaBuilder::set_user (strlen on the user
+// name of an object it has just copied), reported at our instantiation: silence it for this file.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wstringop-overread"
 #endif
@@ -28,6 +32,7 @@
 #include <osmium/handler/node_locations_for_ways.hpp>
 #include <osmium/index/map/flex_mem.hpp>
 #include <osmium/io/any_input.hpp>
+#include <osmium/io/reader.hpp>
 #include <osmium/object_pointer_collection.hpp>
 #include <osmium/osm/object_comparisons.hpp>
 #include <osmium/tags/tags_filter.hpp>
@@ -42,6 +47,7 @@
 #include <string_view>
 #include <system_error>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace helio::mapping {
 namespace {
@@ -511,6 +517,87 @@ SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& opt
   warn_unassembled(candidates, done_ways, done_relations, name, model);
   if (model.buildings.empty()) model.warnings.push_back(name + ": no buildings found");
   return model;
+}
+
+bool stream_osm(const std::filesystem::path& file, const ImportOptions& options,
+                const std::function<bool(const std::string& id)>& wanted,
+                const std::function<void(Building&&)>& take, SourceModel* header) {
+  check_osm_input(file, options);
+  const std::string name = file.string();
+  const std::string fmt = osm_format_of(file);
+  const osmium::io::File osm_file{name, fmt};
+  PartParents part_parent;
+  osmium::area::Assembler::config_type assembler_config;
+  assembler_config.create_empty_areas = false;
+  osmium::area::MultipolygonManager<osmium::area::Assembler> mp_manager{assembler_config,
+                                                                        building_filter()};
+  // Member ways of building multipolygons: they go to the manager even when not wanted.
+  std::unordered_set<osmium::object_id_type> member_ways;
+  std::set<osmium::object_id_type> done_ways, done_relations;
+  CandidateHandler candidates;
+  SourceModel scratch;  // one building at a time, and the warnings
+  auto on_areas = [&](osmium::memory::Buffer&& areas) {
+    for (const auto& area : areas.select<osmium::Area>()) {
+      (area.from_way() ? done_ways : done_relations).insert(area.orig_id());
+      const std::string id = (area.from_way() ? "w" : "r") + std::to_string(area.orig_id());
+      if (wanted && !wanted(id)) continue;
+      add_area(area, name, options, part_parent, scratch);
+      for (auto& b : scratch.buildings) take(std::move(b));
+      scratch.buildings.clear();
+    }
+  };
+  try {
+    osmium::io::Reader relations{osm_file, osmium::osm_entity_bits::relation};
+    while (osmium::memory::Buffer buffer = relations.read()) {
+      for (const auto& rel : buffer.select<osmium::Relation>()) {
+        mp_manager.relation(rel);
+        add_building_parts(rel, part_parent);
+        candidates.relation(rel);
+        const char* type = rel.tags().get_value_by_key("type");
+        if (type != nullptr && std::string_view(type) == "multipolygon" && is_building(rel.tags()))
+          for (const auto& m : rel.members())
+            if (m.type() == osmium::item_type::way) member_ways.insert(m.ref());
+      }
+    }
+    relations.close();
+    mp_manager.prepare_for_lookup();
+    using Index = osmium::index::map::FlexMem<osmium::unsigned_object_id_type, osmium::Location>;
+    Index positive, negative;
+    osmium::handler::NodeLocationsForWays<Index, Index> locations{positive, negative};
+    locations.ignore_errors();
+    osmium::handler::CheckOrder check_order;
+    auto& second_pass = mp_manager.handler(on_areas);
+    // Nodes and ways only (relations were read above): only they must come in order.
+    osmium::io::Reader reader{osm_file,
+                              osmium::osm_entity_bits::node | osmium::osm_entity_bits::way};
+    while (osmium::memory::Buffer buffer = reader.read()) {
+      for (auto& object : buffer.select<osmium::OSMObject>()) {
+        osmium::apply_item(object, check_order, locations, candidates);
+        if (object.type() == osmium::item_type::way) {
+          const auto& way = static_cast<const osmium::Way&>(object);
+          if (!wanted || wanted("w" + std::to_string(way.id())) || member_ways.count(way.id()))
+            second_pass.way(way);
+        }
+      }
+    }
+    reader.close();
+    second_pass.flush();
+  } catch (const osmium::out_of_order_error&) {
+    return false;  // not sorted: the caller reads the file whole (read_osm)
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(name + ": " + e.what());
+  }
+  if (header) {
+    warn_unassembled(candidates, done_ways, done_relations, name, scratch);
+    if (done_ways.empty() && done_relations.empty())
+      scratch.warnings.push_back(name + ": no buildings found");
+    header->format = fmt == "pbf" ? "OSM PBF" : "OSM XML";
+    header->crs = "OGC:CRS84";
+    header->warnings = std::move(scratch.warnings);
+  }
+  return true;
 }
 
 }  // namespace helio::mapping

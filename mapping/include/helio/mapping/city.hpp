@@ -48,6 +48,9 @@ struct CityImportRequest {
   ImportOptions options;
   VoxelizeOptions voxelize;
   double tile_size_m = 1000.0;  ///< Whole metres, at least kMinTileSizeM.
+  /// Stream OSM files (read them in blocks, one pass for footprints, one per tile for its
+  /// buildings) instead of reading them whole; unsorted OSM files are read whole regardless.
+  bool stream_osm = true;
 };
 
 inline constexpr double kMinTileSizeM = 50.0;
@@ -56,6 +59,11 @@ inline constexpr double kMinTileSizeM = 50.0;
 struct CityImportResult {
   CityManifest manifest;
   std::size_t tiles_rebuilt = 0;
+  std::size_t streamed_sources = 0;  ///< Sources read by streaming (OSM files).
+  /// The most building meshes (Building objects with triangles) in memory at once while a
+  /// tile was built: all of every source read whole, plus the streamed sources' buildings of
+  /// that one tile (owned and reaching in). 0 when no tile was rebuilt.
+  std::size_t max_buildings_held = 0;
 };
 
 /// Source arguments to files: a directory gives its regular, non-hidden files (sorted); a

@@ -7,6 +7,7 @@
 #include "helio/mapping/city_model.hpp"
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,17 @@ SourceModel read_cityjson(const std::filesystem::path& file, const ImportOptions
 /// OpenStreetMap XML / PBF through libosmium: building ways and multipolygon relations
 /// extruded from their footprints. Vertices are (lon, lat, h) with crs "OGC:CRS84".
 SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& options);
+
+/// read_osm streamed: the file is read in blocks, never whole, and each building (the same
+/// ones read_osm builds, in the same order) is handed to `take` as it is assembled; only the
+/// node locations (16 bytes a node) and the open multipolygons are kept. `wanted` (null: all)
+/// picks buildings by id ("w123", "r45") before they are extruded. `header`, if given,
+/// receives read_osm's format, CRS and warnings (its buildings are left alone). Returns false,
+/// after handing over some buildings perhaps, when the file is not sorted by type and id (JOSM
+/// files): read it with read_osm then.
+bool stream_osm(const std::filesystem::path& file, const ImportOptions& options,
+                const std::function<bool(const std::string& id)>& wanted,
+                const std::function<void(Building&&)>& take, SourceModel* header);
 
 /// Any mesh format assimp reads; each mesh (or node) becomes one building. Georeferenced by
 /// options.crs_override (vertices in that CRS) or options.origin (vertices local ENU metres).
