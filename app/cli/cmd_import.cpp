@@ -30,7 +30,8 @@ int import_city_of_tiles(const Args& args) {
   mapping::CityImportRequest req;
   for (const auto& s : args.sources) req.sources.emplace_back(s);
   req.tile_size_m = args.tile_size;
-  req.options.crs_override = args.crs;
+  req.tiling_crs = args.crs;  // a city: --crs is the CRS to tile in
+  req.options.crs_override = args.source_crs;
   if (args.lod >= 0) req.options.lod = args.lod;
   req.options.default_height_m = args.default_height;
   req.options.storey_height_m = args.storey_height;
@@ -48,7 +49,9 @@ int import_city_of_tiles(const Args& args) {
             << "  tiles      " << m.tiles.size() << " of " << m.tile_size_m << " m, rebuilt "
             << result.tiles_rebuilt << "\n"
             << "  buildings  " << buildings << "\n"
-            << "  sources    " << m.sources.size() << "\n"
+            << "  sources    " << m.sources.size() << " (" << result.streamed_sources
+            << " streamed)\n"
+            << "  held       at most " << result.max_buildings_held << " building meshes at once\n"
             << "  time       " << s << " s\n";
   return 0;
 }
@@ -58,7 +61,7 @@ const RegisterCommand kImport([](CLI::App& app) {
       app.add_subcommand("import", "Import city models into a city bundle (mesh + OctoMap)");
   struct Args {
     std::vector<std::string> sources;
-    std::string out, crs, origin, up = "z", terrain;
+    std::string out, crs, source_crs, origin, up = "z", terrain;
     double resolution = 1.0, default_height = 10.0, storey_height = 3.0, air_above = 50.0,
            margin = 20.0;
     int lod = -1;
@@ -70,7 +73,12 @@ const RegisterCommand kImport([](CLI::App& app) {
   cmd->add_option("--out", args->out, "Bundle directory to write (replaced atomically)")
       ->required();
   cmd->add_option("--resolution", args->resolution, "Voxel size, metres")->capture_default_str();
-  cmd->add_option("--crs", args->crs, "Source CRS as EPSG:N, overriding the file's");
+  cmd->add_option("--crs", args->crs,
+                  "One bundle: the sources' CRS as EPSG:N, overriding the files'. With "
+                  "--tile-size: the projected CRS to tile in, sources reprojected (docs/city.md)");
+  cmd->add_option("--source-crs", args->source_crs,
+                  "The sources' CRS as EPSG:N, overriding the files' (as --crs does for one "
+                  "bundle)");
   cmd->add_option("--lod", args->lod,
                   "Level of detail to read (CityGML/CityJSON); default highest");
   cmd->add_option("--default-height", args->default_height,
@@ -97,7 +105,7 @@ const RegisterCommand kImport([](CLI::App& app) {
     if (args->tile_size > 0) return import_city_of_tiles(*args);
     mapping::ImportRequest req;
     for (const auto& s : args->sources) req.sources.emplace_back(s);
-    req.options.crs_override = args->crs;
+    req.options.crs_override = args->source_crs.empty() ? args->crs : args->source_crs;
     if (args->lod >= 0) req.options.lod = args->lod;
     req.options.default_height_m = args->default_height;
     req.options.storey_height_m = args->storey_height;

@@ -135,6 +135,7 @@ std::string input_digest(const CityTile& t, const std::vector<std::string>& sour
      << r.voxelize.resolution_m << ';' << r.voxelize.air_above_m << ';' << r.voxelize.margin_m
      << ';' << (r.options.lod ? *r.options.lod : -1) << ';' << r.options.crs_override << ';'
      << r.options.default_height_m << ';' << r.options.storey_height_m;
+  if (!r.tiling_crs.empty()) os << ";tiling " << r.tiling_crs;  // empty: digests as before
   for (const auto& d : source_digests) os << ';' << d;
   return sha256_hex(os.str());
 }
@@ -187,6 +188,45 @@ void project_buildings(std::vector<Building>& buildings, const std::string& crs,
     }
   proj_destroy(p);
   proj_context_destroy(ctx);
+}
+
+/// Reprojects buildings from `from` to the projected `to` with PROJ (east, north axis order on
+/// both sides), heights kept: the tiling CRS a request names.
+void reproject_buildings(std::vector<Building>& buildings, const std::string& from,
+                         const std::string& to) {
+  PJ_CONTEXT* ctx = proj_context_create();
+  proj_context_set_enable_network(ctx, 0);
+  PJ* raw = proj_create_crs_to_crs(ctx, from.c_str(), to.c_str(), nullptr);
+  PJ* p = raw ? proj_normalize_for_visualization(ctx, raw) : nullptr;
+  if (raw) proj_destroy(raw);
+  if (!p) {
+    proj_context_destroy(ctx);
+    throw CrsError("PROJ cannot reproject " + from + " to " + to);
+  }
+  for (auto& b : buildings)
+    for (auto& v : b.vertices) {
+      const PJ_COORD r = proj_trans(p, PJ_FWD, proj_coord(v.x(), v.y(), 0, 0));
+      if (!std::isfinite(r.v[0]) || !std::isfinite(r.v[1])) {
+        proj_destroy(p);
+        proj_context_destroy(ctx);
+        throw CrsError(b.id + ": a vertex has no position in " + to + " (reprojected from " + from +
+                       ")");
+      }
+      v = Eigen::Vector3d(r.v[0], r.v[1], v.z());
+    }
+  proj_destroy(p);
+  proj_context_destroy(ctx);
+}
+
+/// Brings buildings read in `from` into the city's CRS `to`: the request's tiling CRS, or the
+/// UTM zone geographic sources are projected into.
+void to_city_crs(std::vector<Building>& buildings, const std::string& from, const std::string& to,
+                 const CityImportRequest& r) {
+  if (!r.tiling_crs.empty()) {
+    reproject_buildings(buildings, from, to);
+  } else {
+    project_buildings(buildings, from, to);
+  }
 }
 
 /// Projects geographic sources (OSM's lon/lat) into the UTM zone of their centre so that they
@@ -255,7 +295,7 @@ std::map<std::string, Building> stream_buildings(const LoadedSource& source,
       source.info.path, r.options, [&](const std::string& id) { return ids.count(id) > 0; },
       [&](Building&& b) { got.push_back(std::move(b)); }, nullptr);
   if (!sorted) throw InputError(source.info.path + ": the file changed while it was imported");
-  if (reading.file_crs != source.crs) project_buildings(got, reading.file_crs, source.crs);
+  if (reading.file_crs != source.crs) to_city_crs(got, reading.file_crs, source.crs, r);
   std::map<std::string, Building> out;
   for (auto& b : got) out.emplace(b.id, std::move(b));
   return out;
@@ -318,14 +358,29 @@ CityBundle build_tile(const std::vector<LoadedSource>& sources,
   return bundle;
 }
 
-/// The CRS all sources share (CrsError when they differ); geographic sources are projected
-/// into the UTM zone of their centre first.
-std::string common_crs(std::vector<LoadedSource>& sources) {
+/// The CRS the city is tiled in. With a tiling CRS in the request, every source is reprojected
+/// into it. Otherwise all sources must share one CRS (CrsError when they differ); projected, it
+/// is the city's; geographic sources are projected into the UTM zone of their centre.
+std::string common_crs(std::vector<LoadedSource>& sources, const std::string& tiling) {
+  if (!tiling.empty()) {
+    if (!is_projected(tiling)) {
+      throw CrsError("--crs " + tiling +
+                     " is not a projected CRS PROJ knows; a city is tiled in metres");
+    }
+    for (auto& s : sources) {
+      if (s.crs == "LOCAL") throw CrsError(s.info.path + ": a local mesh cannot be reprojected");
+      if (s.crs == tiling) continue;
+      reproject_buildings(s.model.buildings, s.crs, tiling);
+      s.crs = tiling;
+      s.model.crs = tiling;
+    }
+    return tiling;
+  }
   const std::string crs = sources.front().crs;
   for (const auto& s : sources) {
     if (s.crs != crs) {
       throw CrsError(s.info.path + ": CRS " + s.crs + " differs from " + crs + " of " +
-                     sources.front().info.path + "; a city is tiled in one CRS");
+                     sources.front().info.path + "; a city is tiled in one CRS (or give --crs)");
     }
   }
   if (is_projected(crs)) return crs;
@@ -431,7 +486,7 @@ CityImportResult import_tiled_city(const CityImportRequest& request, const fs::p
     if (reading.streamed) ++result.streamed_sources;
   }
   CityManifest& m = result.manifest;
-  m.crs = common_crs(sources);
+  m.crs = common_crs(sources, request.tiling_crs);
   m.tile_size_m = request.tile_size_m;
   m.resolution_m = request.voxelize.resolution_m;
   for (const auto& s : sources) m.sources.push_back(s.info);

@@ -1,16 +1,20 @@
 // A tiled import of an OSM file streamed (one pass for the footprints, one per tile for its
 // buildings) against the same file read whole: the same tiles, byte for byte, and at most one
-// tile's buildings (with the neighbours reaching in) in memory at once.
+// tile's buildings (with the neighbours reaching in) in memory at once. And a city tiled in a
+// CRS the request names (`--crs`), its sources reprojected with PROJ.
 #include "helio/mapping/city.hpp"
+#include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
 
 #include <gtest/gtest.h>
+#include <proj.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <set>
 
 namespace {
@@ -101,7 +105,8 @@ TEST(CityStream, StreamedImportHoldsOneTileAndItsNeighboursNotTheCity) {
     const auto m = nlohmann::json::parse(in);
     const std::size_t meshes = m.at("meshes").get<std::size_t>();
     largest = std::max(largest, meshes);
-    for (const auto& id : m.at("neighbour_buildings")) all.insert(id.get<std::string>());
+    for (const auto& id : m.value("neighbour_buildings", nlohmann::json::array()))
+      all.insert(id.get<std::string>());
   }
   EXPECT_GT(i.streamed.max_buildings_held, 0u);
   EXPECT_LE(i.streamed.max_buildings_held, largest);
@@ -138,6 +143,96 @@ TEST(CityStream, UnsortedOsmFallsBackToReadingWhole) {
   std::size_t owned = 0;
   for (const auto& t : result.manifest.tiles) owned += t.buildings;
   EXPECT_EQ(owned, 1u);
+}
+
+const fs::path kBerlin = fs::path(HELIO_ASSETS_DIR) / "cities" / "berlin";
+constexpr std::size_t kBerlinBuildings = 295;  // assets/cities/PROVENANCE.md
+
+/// Each Berlin building's (or building with parts') footprint-box centre, read with the
+/// CityGML reader and moved from EPSG:25833 to `to` by PROJ here, vertex by vertex.
+std::map<std::string, Eigen::Vector2d> berlin_centres_in(const std::string& to) {
+  PJ_CONTEXT* ctx = proj_context_create();
+  PJ* raw = proj_create_crs_to_crs(ctx, "EPSG:25833", to.c_str(), nullptr);
+  PJ* p = proj_normalize_for_visualization(ctx, raw);
+  proj_destroy(raw);
+  std::map<std::string, Eigen::AlignedBox2d> boxes;
+  for (const auto& e : fs::directory_iterator(kBerlin)) {
+    for (const auto& b : read_citygml(e.path(), {}).buildings) {
+      auto& box = boxes[b.parent_id.empty() ? b.id : b.parent_id];
+      for (const auto& v : b.vertices) {
+        const PJ_COORD c = proj_trans(p, PJ_FWD, proj_coord(v.x(), v.y(), 0, 0));
+        box.extend(Eigen::Vector2d(c.v[0], c.v[1]));
+      }
+    }
+  }
+  proj_destroy(p);
+  proj_context_destroy(ctx);
+  std::map<std::string, Eigen::Vector2d> out;
+  for (const auto& [id, box] : boxes) out[id] = box.center();
+  return out;
+}
+
+/// Tiles Berlin in `crs` and checks that every building is owned once, by the tile whose
+/// square holds its centre as PROJ puts it in that CRS.
+void expect_berlin_tiled_in(const std::string& crs) {
+  SCOPED_TRACE(crs);
+  CityImportRequest r;
+  r.sources = {kBerlin};
+  r.tile_size_m = 500.0;
+  r.voxelize.resolution_m = 4.0;  // ownership and bounds only: coarse voxels
+  r.tiling_crs = crs;
+  const fs::path out = process_dir() / ("berlin_" + crs.substr(crs.find(':') + 1));
+  const CityManifest m = import_tiled_city(r, out).manifest;
+  EXPECT_EQ(m.crs, crs);
+  std::map<std::string, std::string> owner;  // building id -> tile id
+  for (const auto& t : m.tiles) {
+    std::ifstream in(out / t.file / "metadata.json");
+    const auto j = nlohmann::json::parse(in);
+    std::set<std::string> neighbours;
+    for (const auto& id : j.value("neighbour_buildings", nlohmann::json::array()))
+      neighbours.insert(id.get<std::string>());
+    std::ifstream bin(out / t.file / "buildings.json");
+    const auto bj = nlohmann::json::parse(bin);
+    for (const auto& b : bj) {
+      const std::string id = b.at("id");
+      const std::string parent = b.value("parent_id", "");
+      if (neighbours.count(id)) continue;
+      const std::string key = parent.empty() ? id : parent;
+      const auto [it, fresh] = owner.emplace(key, t.id);
+      EXPECT_TRUE(fresh || it->second == t.id)
+          << key << " owned by " << it->second << " and " << t.id;
+    }
+  }
+  const auto centres = berlin_centres_in(crs);
+  EXPECT_EQ(centres.size(), kBerlinBuildings);
+  EXPECT_EQ(owner.size(), kBerlinBuildings);
+  std::map<std::string, Eigen::AlignedBox2d> bounds;
+  for (const auto& t : m.tiles) bounds[t.id] = t.bounds;
+  for (const auto& [id, c] : centres) {
+    ASSERT_TRUE(owner.count(id)) << id << " is owned by no tile";
+    const auto& b = bounds.at(owner.at(id));
+    EXPECT_TRUE(c.x() >= b.min().x() && c.x() < b.max().x() && c.y() >= b.min().y() &&
+                c.y() < b.max().y())
+        << id << " centre " << c.transpose() << " outside its tile " << owner.at(id);
+  }
+}
+
+TEST(CityCrs, BerlinTiledInEpsg32633KeepsItsBuildingsAndTilesInThatCrs) {
+  expect_berlin_tiled_in("EPSG:32633");
+}
+
+TEST(CityCrs, BerlinTiledInTheNeighbouringUtmZoneIsReprojected) {
+  // EPSG:32632 (zone 32, 9 E): Berlin lies 400 km east of its meridian, so its eastings there
+  // differ from EPSG:25833's by about 460 km; a city not reprojected would fail every tile.
+  expect_berlin_tiled_in("EPSG:32632");
+}
+
+TEST(CityCrs, ATilingCrsThatIsNotProjectedIsRefused) {
+  CityImportRequest r;
+  r.sources = {kBerlin / "tile_3900_5817.gml"};
+  r.tile_size_m = 500.0;
+  r.tiling_crs = "EPSG:4326";
+  EXPECT_THROW(import_tiled_city(r, process_dir() / "geographic"), helio::CrsError);
 }
 
 }  // namespace

@@ -51,6 +51,10 @@ struct CityImportRequest {
   /// Stream OSM files (read them in blocks, one pass for footprints, one per tile for its
   /// buildings) instead of reading them whole; unsorted OSM files are read whole regardless.
   bool stream_osm = true;
+  /// The projected CRS to tile in ("EPSG:N", `helio import --crs`), every source reprojected
+  /// into it with PROJ; empty: the sources' common CRS, or a UTM zone for geographic ones.
+  /// Not options.crs_override, which is the CRS of sources whose files name none.
+  std::string tiling_crs;
 };
 
 inline constexpr double kMinTileSizeM = 50.0;
@@ -75,7 +79,8 @@ std::vector<std::filesystem::path> expand_sources(const std::vector<std::filesys
 /// Imports the sources as a city into `out` (created if missing). Tiles whose input digest is
 /// unchanged from the manifest already there are kept as they are; tiles no longer in the
 /// grid are removed; the manifest is written last, atomically. Throws CrsError when the
-/// sources are not in one projected CRS, RangeError for a bad tile size.
+/// sources are not in one CRS and no tiling CRS is given, or cannot be reprojected into
+/// it, RangeError for a bad tile size.
 CityImportResult import_tiled_city(const CityImportRequest& request,
                                    const std::filesystem::path& out);
 
