@@ -190,15 +190,14 @@ void project_buildings(std::vector<Building>& buildings, const std::string& crs,
   proj_context_destroy(ctx);
 }
 
-/// Reprojects buildings from `from` to the projected `to` with PROJ (east, north axis order on
-/// both sides), heights kept: the tiling CRS a request names.
+/// Reprojects buildings from `from` to the projected `to` with PROJ, heights kept: the tiling
+/// CRS a request names. Coordinates in each CRS's own axis order, as the importers and
+/// Georeference take them (docs/import.md, "Georeference").
 void reproject_buildings(std::vector<Building>& buildings, const std::string& from,
                          const std::string& to) {
   PJ_CONTEXT* ctx = proj_context_create();
   proj_context_set_enable_network(ctx, 0);
-  PJ* raw = proj_create_crs_to_crs(ctx, from.c_str(), to.c_str(), nullptr);
-  PJ* p = raw ? proj_normalize_for_visualization(ctx, raw) : nullptr;
-  if (raw) proj_destroy(raw);
+  PJ* p = proj_create_crs_to_crs(ctx, from.c_str(), to.c_str(), nullptr);
   if (!p) {
     proj_context_destroy(ctx);
     throw CrsError("PROJ cannot reproject " + from + " to " + to);
