@@ -24,13 +24,12 @@ mapping::GeoPoint parse_origin(const std::string& text) {
 /// `helio import --tile-size`: a city of tiles, rebuilding only tiles whose inputs changed.
 template <class Args>
 int import_city_of_tiles(const Args& args) {
-  if (!args.terrain.empty() || !args.origin.empty()) {
-    throw InputError("--terrain and --origin are not supported with --tile-size yet");
-  }
+  if (!args.origin.empty()) throw InputError("--origin is not supported with --tile-size");
   mapping::CityImportRequest req;
   for (const auto& s : args.sources) req.sources.emplace_back(s);
   req.tile_size_m = args.tile_size;
   req.tiling_crs = args.crs;  // a city: --crs is the CRS to tile in
+  req.terrain = args.terrain;
   req.options.crs_override = args.source_crs;
   if (args.lod >= 0) req.options.lod = args.lod;
   req.options.default_height_m = args.default_height;

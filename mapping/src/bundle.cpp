@@ -243,6 +243,8 @@ std::vector<Building> stand_on_dem(const ImportRequest& request, const GeoPoint&
   const double reach =
       request.voxelize.margin_m + kOcTreeBlockCells * request.voxelize.resolution_m;
   Eigen::AlignedBox2d box(footprint.min().array() - reach, footprint.max().array() + reach);
+  // A city's tile maps its whole square (cover_xy): the terrain reaches over it too.
+  if (!request.voxelize.cover_xy.isEmpty()) box.extend(request.voxelize.cover_xy);
   metadata.sources.push_back(
       {request.terrain.string(), sha256_file(request.terrain), "raster DEM (terrain)"});
   return {dem.mesh(box)};

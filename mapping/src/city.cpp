@@ -5,6 +5,7 @@
 // streams the file again and builds only its own buildings and the neighbours reaching in.
 #include "helio/mapping/city.hpp"
 
+#include "helio/mapping/dem.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
 #include "helio/mapping/georeference.hpp"
@@ -127,7 +128,7 @@ std::map<TileKey, TilePlan> plan_tiles(const std::vector<Unit>& units, double si
 /// The digest of everything a tile is built from: its square, frame, the options and the
 /// digests of the sources with a building in it.
 std::string input_digest(const CityTile& t, const std::vector<std::string>& source_digests,
-                         const CityImportRequest& r) {
+                         const CityImportRequest& r, const std::string& terrain_digest) {
   std::ostringstream os;
   os.precision(17);
   os << kCityFormatVersion << ';' << kBundleFormatVersion << ';' << t.id << ';' << r.tile_size_m
@@ -135,7 +136,9 @@ std::string input_digest(const CityTile& t, const std::vector<std::string>& sour
      << r.voxelize.resolution_m << ';' << r.voxelize.air_above_m << ';' << r.voxelize.margin_m
      << ';' << (r.options.lod ? *r.options.lod : -1) << ';' << r.options.crs_override << ';'
      << r.options.default_height_m << ';' << r.options.storey_height_m;
-  if (!r.tiling_crs.empty()) os << ";tiling " << r.tiling_crs;  // empty: digests as before
+  // Empty: digests as before these options existed.
+  if (!r.tiling_crs.empty()) os << ";tiling " << r.tiling_crs;
+  if (!terrain_digest.empty()) os << ";terrain " << terrain_digest;
   for (const auto& d : source_digests) os << ';' << d;
   return sha256_hex(os.str());
 }
@@ -350,6 +353,7 @@ CityBundle build_tile(const std::vector<LoadedSource>& sources,
   ir.options = r.options;
   ir.voxelize = r.voxelize;
   ir.frame_origin = tile.origin;
+  ir.terrain = r.terrain;
   const Georeference g(used.front().crs, tile.origin);
   ir.voxelize.cover_xy = square_in_frame(g, tile.bounds, tile.origin.h_m);
   CityBundle bundle = import_sources(std::move(used), ir);
@@ -385,6 +389,27 @@ std::string common_crs(std::vector<LoadedSource>& sources, const std::string& ti
   if (is_projected(crs)) return crs;
   if (crs == "LOCAL") throw CrsError("a local mesh cannot be tiled; give --crs EPSG:N");
   return project_to_utm(sources, crs);
+}
+
+/// Refuses a terrain that is not a raster DEM, has no CRS (CrsError) or does not cover the
+/// buildings of the whole city (InputError naming the extent), before any tile is built;
+/// returns the DEM's SHA-256 (empty without terrain).
+std::string check_terrain(const CityImportRequest& r, const std::vector<Unit>& units,
+                          const std::string& crs, double frame_h) {
+  if (r.terrain.empty()) return "";
+  if (!fs::is_regular_file(r.terrain) || !is_raster_dem(r.terrain)) {
+    throw InputError(r.terrain.string() +
+                     ": not a raster DEM GDAL reads; a city's terrain must be one (a terrain "
+                     "mesh is for single bundles)");
+  }
+  Eigen::AlignedBox2d city;
+  for (const auto& u : units) city.extend(u.box);
+  const Georeference to_geo(crs, GeoPoint{0, 0, 0});
+  const Eigen::Vector2d c = city.center();
+  const GeoPoint origin = to_geo.to_geographic(Eigen::Vector3d(c.x(), c.y(), frame_h));
+  const Dem dem(r.terrain, origin);
+  dem.check_covers(square_in_frame(Georeference(crs, origin), city, frame_h));
+  return sha256_file(r.terrain);
 }
 
 /// The old manifest, if `out` holds one that this program reads; empty otherwise.
@@ -499,6 +524,7 @@ CityImportResult import_tiled_city(const CityImportRequest& request, const fs::p
   for (const auto& t : old.tiles) old_digests[t.id] = t.input_digest;
   const Georeference to_geo(m.crs, GeoPoint{0, 0, 0});
   const double frame_h = lowest_vertex(sources);
+  const std::string terrain_digest = check_terrain(request, units, m.crs, frame_h);
   // Planned: the streamed sources' footprints are no longer needed, only their ids.
   for (std::size_t s = 0; s < sources.size(); ++s)
     if (readings[s].streamed)
@@ -511,7 +537,7 @@ CityImportResult import_tiled_city(const CityImportRequest& request, const fs::p
       if (std::find(t.sources.begin(), t.sources.end(), s.info.path) != t.sources.end())
         digests.push_back(s.info.sha256);
     std::sort(digests.begin(), digests.end());
-    t.input_digest = input_digest(t, digests, request);
+    t.input_digest = input_digest(t, digests, request, terrain_digest);
     const auto it = old_digests.find(t.id);
     const bool current = it != old_digests.end() && it->second == t.input_digest &&
                          fs::exists(out / t.file / "metadata.json");

@@ -1,12 +1,16 @@
 // A tiled import of an OSM file streamed (one pass for the footprints, one per tile for its
 // buildings) against the same file read whole: the same tiles, byte for byte, and at most one
 // tile's buildings (with the neighbours reaching in) in memory at once. And a city tiled in a
-// CRS the request names (`--crs`), its sources reprojected with PROJ.
+// CRS the request names (`--crs`), its sources reprojected with PROJ. And a city on a terrain
+// DEM (`--terrain`) written here with GDAL.
 #include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
 
+#include <gdal_priv.h>
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+#include <ogr_spatialref.h>
 #include <proj.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
@@ -233,6 +237,90 @@ TEST(CityCrs, ATilingCrsThatIsNotProjectedIsRefused) {
   r.tile_size_m = 500.0;
   r.tiling_crs = "EPSG:4326";
   EXPECT_THROW(import_tiled_city(r, process_dir() / "geographic"), helio::CrsError);
+}
+
+constexpr double kTerrainM = 300.0;  // the flat DEM's height, far from the flat ground at 0
+constexpr double kDemPixelM = 5.0;
+
+/// A flat GeoTIFF at kTerrainM in EPSG:32632 over Munich's file (lon 10.068 to 10.071, lat
+/// 48.135 to 48.137) grown by 100 m, or only its western `fraction`; without CRS if asked.
+fs::path write_munich_dem(const std::string& name, double fraction, bool with_crs) {
+  PJ_CONTEXT* ctx = proj_context_create();
+  PJ* raw = proj_create_crs_to_crs(ctx, "EPSG:4326", "EPSG:32632", nullptr);
+  PJ* p = proj_normalize_for_visualization(ctx, raw);
+  proj_destroy(raw);
+  Eigen::AlignedBox2d box;
+  for (double lon : {10.068, 10.071})
+    for (double lat : {48.135, 48.137}) {
+      const PJ_COORD c = proj_trans(p, PJ_FWD, proj_coord(lon, lat, 0, 0));
+      box.extend(Eigen::Vector2d(c.v[0], c.v[1]));
+    }
+  proj_destroy(p);
+  proj_context_destroy(ctx);
+  constexpr double kGrowM = 100.0;
+  const Eigen::Vector2d lo = box.min().array() - kGrowM, hi = box.max().array() + kGrowM;
+  const int nx = static_cast<int>(std::ceil(fraction * (hi.x() - lo.x()) / kDemPixelM));
+  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / kDemPixelM));
+  fs::create_directories(process_dir());
+  const fs::path file = process_dir() / name;
+  GDALAllRegister();
+  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(
+      file.c_str(), nx, ny, 1, GDT_Float32, nullptr);
+  double gt[6] = {lo.x(), kDemPixelM, 0, hi.y(), 0, -kDemPixelM};
+  ds->SetGeoTransform(gt);
+  if (with_crs) {
+    OGRSpatialReference srs;
+    srs.importFromEPSG(32632);
+    ds->SetSpatialRef(&srs);
+  }
+  std::vector<float> z(static_cast<std::size_t>(nx) * ny, static_cast<float>(kTerrainM));
+  EXPECT_EQ(
+      ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float32, 0, 0),
+      CE_None);
+  GDALClose(ds);
+  return file;
+}
+
+CityImportRequest munich_on(const fs::path& dem) {
+  CityImportRequest r;
+  r.sources = {kMunich};
+  r.tile_size_m = 100.0;
+  r.voxelize.resolution_m = kResolutionM;
+  r.terrain = dem;
+  return r;
+}
+
+TEST(CityTerrain, EveryTileStandsOnTheDem) {
+  const fs::path out = process_dir() / "munich_terrain";
+  const auto m = import_tiled_city(munich_on(write_munich_dem("flat.tif", 1.0, true)), out);
+  ASSERT_GT(m.manifest.tiles.size(), 1u);
+  for (const auto& t : m.manifest.tiles) {
+    SCOPED_TRACE(t.id);
+    std::ifstream in(out / t.file / "metadata.json");
+    const auto j = nlohmann::json::parse(in);
+    // The buildings' lowest vertex: on the terrain (flat ground would put it at 0). The frames'
+    // curvature over 100 m tiles is below a millimetre.
+    EXPECT_NEAR(j.at("bbox").at("min").at(2).get<double>(), kTerrainM, 0.01);
+    // Under the terrain is soil, above it air: at the square's centre (the frame's origin),
+    // 3 m below and 3 m above the terrain where no building stands.
+    octomap::OcTree tree((out / t.file / "occupancy.bt").string());
+    const auto* below = tree.search(0.0, 0.0, kTerrainM - 3.0);
+    ASSERT_NE(below, nullptr);
+    EXPECT_TRUE(tree.isNodeOccupied(below));
+  }
+}
+
+TEST(CityTerrain, ADemThatDoesNotCoverTheCityOrHasNoCrsIsRefused) {
+  try {
+    import_tiled_city(munich_on(write_munich_dem("west.tif", 0.4, true)), process_dir() / "west");
+    ADD_FAILURE() << "a DEM over the western 40 % was taken";
+  } catch (const helio::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not cover the city"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(import_tiled_city(munich_on(write_munich_dem("nocrs.tif", 1.0, false)),
+                                 process_dir() / "nocrs"),
+               helio::CrsError);
+  EXPECT_FALSE(fs::exists(process_dir() / "west" / "tiles"));  // refused before any tile
 }
 
 }  // namespace

@@ -55,6 +55,9 @@ struct CityImportRequest {
   /// into it with PROJ; empty: the sources' common CRS, or a UTM zone for geographic ones.
   /// Not options.crs_override, which is the CRS of sources whose files name none.
   std::string tiling_crs;
+  /// A raster DEM (`--terrain`) every tile stands on: OSM extrusions put on it, CityGML and
+  /// CityJSON keep their ground, the ground of every tile's square from it. Empty: flat.
+  std::filesystem::path terrain;
 };
 
 inline constexpr double kMinTileSizeM = 50.0;
@@ -80,7 +83,8 @@ std::vector<std::filesystem::path> expand_sources(const std::vector<std::filesys
 /// unchanged from the manifest already there are kept as they are; tiles no longer in the
 /// grid are removed; the manifest is written last, atomically. Throws CrsError when the
 /// sources are not in one CRS and no tiling CRS is given, or cannot be reprojected into
-/// it, RangeError for a bad tile size.
+/// it or the terrain DEM has none, InputError when the DEM does not cover the city's
+/// buildings, RangeError for a bad tile size.
 CityImportResult import_tiled_city(const CityImportRequest& request,
                                    const std::filesystem::path& out);
 
