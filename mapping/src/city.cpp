@@ -398,7 +398,7 @@ std::string check_terrain(const CityImportRequest& r, const std::vector<Unit>& u
                           const std::string& crs, double frame_h) {
   if (r.terrain.empty()) return "";
   if (!fs::is_regular_file(r.terrain) || !is_raster_dem(r.terrain)) {
-    throw InputError(r.terrain.string() +
+    throw InputError("--terrain " + r.terrain.string() +
                      ": not a raster DEM GDAL reads; a city's terrain must be one (a terrain "
                      "mesh is for single bundles)");
   }

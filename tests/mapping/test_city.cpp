@@ -340,7 +340,8 @@ TEST(CityCli, ImportWritesACityThatInfoListsWithBoundsAndIds) {
       0)
       << tile_info;
   EXPECT_NE(tile_info.find("city bundle"), std::string::npos);
-  // Options a city does not take yet are refused by name, and nothing is written.
+  // A terrain a city does not take (a mesh, not a raster DEM) is refused by name, and nothing
+  // is written.
   std::string refused;
   const std::string small = (kBerlin / "tile_3900_5819.gml").string();
   EXPECT_NE(run("import " + small + " --tile-size 500 --terrain " + small + " --out " +

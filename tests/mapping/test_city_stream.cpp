@@ -16,8 +16,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -242,8 +244,33 @@ TEST(CityCrs, ATilingCrsThatIsNotProjectedIsRefused) {
 constexpr double kTerrainM = 300.0;  // the flat DEM's height, far from the flat ground at 0
 constexpr double kDemPixelM = 5.0;
 
-/// A flat GeoTIFF at kTerrainM in EPSG:32632 over Munich's file (lon 10.068 to 10.071, lat
-/// 48.135 to 48.137) grown by 100 m, or only its western `fraction`; without CRS if asked.
+/// A flat GeoTIFF at kTerrainM over [lo, hi] in EPSG:`epsg` (without CRS if asked).
+fs::path write_flat_dem(const std::string& name, const Eigen::Vector2d& lo,
+                        const Eigen::Vector2d& hi, int epsg, bool with_crs) {
+  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x()) / kDemPixelM));
+  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / kDemPixelM));
+  fs::create_directories(process_dir());
+  const fs::path file = process_dir() / name;
+  GDALAllRegister();
+  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(
+      file.c_str(), nx, ny, 1, GDT_Float32, nullptr);
+  double gt[6] = {lo.x(), kDemPixelM, 0, hi.y(), 0, -kDemPixelM};
+  ds->SetGeoTransform(gt);
+  if (with_crs) {
+    OGRSpatialReference srs;
+    srs.importFromEPSG(epsg);
+    ds->SetSpatialRef(&srs);
+  }
+  std::vector<float> z(static_cast<std::size_t>(nx) * ny, static_cast<float>(kTerrainM));
+  EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float32,
+                                           0, 0),
+            CE_None);
+  GDALClose(ds);
+  return file;
+}
+
+/// The flat DEM in EPSG:32632 over Munich's file (lon 10.068 to 10.071, lat 48.135 to
+/// 48.137) grown by 100 m, or only its western `fraction`.
 fs::path write_munich_dem(const std::string& name, double fraction, bool with_crs) {
   PJ_CONTEXT* ctx = proj_context_create();
   PJ* raw = proj_create_crs_to_crs(ctx, "EPSG:4326", "EPSG:32632", nullptr);
@@ -259,26 +286,8 @@ fs::path write_munich_dem(const std::string& name, double fraction, bool with_cr
   proj_context_destroy(ctx);
   constexpr double kGrowM = 100.0;
   const Eigen::Vector2d lo = box.min().array() - kGrowM, hi = box.max().array() + kGrowM;
-  const int nx = static_cast<int>(std::ceil(fraction * (hi.x() - lo.x()) / kDemPixelM));
-  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y()) / kDemPixelM));
-  fs::create_directories(process_dir());
-  const fs::path file = process_dir() / name;
-  GDALAllRegister();
-  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(
-      file.c_str(), nx, ny, 1, GDT_Float32, nullptr);
-  double gt[6] = {lo.x(), kDemPixelM, 0, hi.y(), 0, -kDemPixelM};
-  ds->SetGeoTransform(gt);
-  if (with_crs) {
-    OGRSpatialReference srs;
-    srs.importFromEPSG(32632);
-    ds->SetSpatialRef(&srs);
-  }
-  std::vector<float> z(static_cast<std::size_t>(nx) * ny, static_cast<float>(kTerrainM));
-  EXPECT_EQ(
-      ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float32, 0, 0),
-      CE_None);
-  GDALClose(ds);
-  return file;
+  const Eigen::Vector2d cut(lo.x() + fraction * (hi.x() - lo.x()), hi.y());
+  return write_flat_dem(name, lo, cut, 32632, with_crs);
 }
 
 CityImportRequest munich_on(const fs::path& dem) {
@@ -321,6 +330,37 @@ TEST(CityTerrain, ADemThatDoesNotCoverTheCityOrHasNoCrsIsRefused) {
                                  process_dir() / "nocrs"),
                helio::CrsError);
   EXPECT_FALSE(fs::exists(process_dir() / "west" / "tiles"));  // refused before any tile
+}
+
+TEST(CityTerrain, CityGmlKeepsItsOwnGround) {
+  // One Berlin file (EPSG:25833, ground about 35 m) on a DEM at 300 m: its buildings are not
+  // moved, so the lowest vertex stays at the frames' height (local z 0, less the curvature of
+  // a 500 m tile), where an OSM extrusion would be lifted to 300 m.
+  const fs::path gml = kBerlin / "tile_3900_5819.gml";
+  Eigen::AlignedBox2d box;
+  for (const auto& b : read_citygml(gml, {}).buildings)
+    for (const auto& v : b.vertices) box.extend(v.head<2>());
+  constexpr double kGrowM = 600.0;  // past the 500 m squares the buildings reach into
+  CityImportRequest r;
+  r.sources = {gml};
+  r.tile_size_m = 500.0;
+  r.voxelize.resolution_m = 4.0;
+  r.terrain = write_flat_dem("berlin.tif", box.min().array() - kGrowM,
+                             box.max().array() + kGrowM, 25833, true);
+  const fs::path out = process_dir() / "berlin_terrain";
+  const auto m = import_tiled_city(r, out).manifest;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& t : m.tiles) {
+    std::ifstream in(out / t.file / "metadata.json");
+    const auto j = nlohmann::json::parse(in);
+    lowest = std::min(lowest, j.at("bbox").at("min").at(2).get<double>());
+    // The ground is the DEM's: soil 3 m under it at the square's centre.
+    octomap::OcTree tree((out / t.file / "occupancy.bt").string());
+    const auto* below = tree.search(0.0, 0.0, kTerrainM - t.origin.h_m - 3.0);
+    ASSERT_NE(below, nullptr) << t.id;
+    EXPECT_TRUE(tree.isNodeOccupied(below)) << t.id;
+  }
+  EXPECT_NEAR(lowest, 0.0, 0.05);
 }
 
 }  // namespace
