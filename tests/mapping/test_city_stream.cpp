@@ -262,9 +262,9 @@ fs::path write_flat_dem(const std::string& name, const Eigen::Vector2d& lo,
     ds->SetSpatialRef(&srs);
   }
   std::vector<float> z(static_cast<std::size_t>(nx) * ny, static_cast<float>(kTerrainM));
-  EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float32,
-                                           0, 0),
-            CE_None);
+  EXPECT_EQ(
+      ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, nx, ny, z.data(), nx, ny, GDT_Float32, 0, 0),
+      CE_None);
   GDALClose(ds);
   return file;
 }
@@ -345,8 +345,8 @@ TEST(CityTerrain, CityGmlKeepsItsOwnGround) {
   r.sources = {gml};
   r.tile_size_m = 500.0;
   r.voxelize.resolution_m = 4.0;
-  r.terrain = write_flat_dem("berlin.tif", box.min().array() - kGrowM,
-                             box.max().array() + kGrowM, 25833, true);
+  r.terrain = write_flat_dem("berlin.tif", box.min().array() - kGrowM, box.max().array() + kGrowM,
+                             25833, true);
   const fs::path out = process_dir() / "berlin_terrain";
   const auto m = import_tiled_city(r, out).manifest;
   double lowest = std::numeric_limits<double>::infinity();
