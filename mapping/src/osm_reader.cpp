@@ -457,6 +457,28 @@ void warn_unassembled(const CandidateHandler& candidates,
   }
 }
 
+using BuildingAreas = osmium::area::MultipolygonManager<osmium::area::Assembler>;
+
+/// stream_osm's first pass: the relations only, into the multipolygon manager, the building
+/// parts' parents, the candidates, and the member ways of building multipolygons.
+void read_building_relations(const osmium::io::File& osm_file, BuildingAreas& mp_manager,
+                             PartParents& part_parent, CandidateHandler& candidates,
+                             std::unordered_set<osmium::object_id_type>& member_ways) {
+  osmium::io::Reader relations{osm_file, osmium::osm_entity_bits::relation};
+  while (osmium::memory::Buffer buffer = relations.read()) {
+    for (const auto& rel : buffer.select<osmium::Relation>()) {
+      mp_manager.relation(rel);
+      add_building_parts(rel, part_parent);
+      candidates.relation(rel);
+      const char* type = rel.tags().get_value_by_key("type");
+      if (type != nullptr && std::string_view(type) == "multipolygon" && is_building(rel.tags()))
+        for (const auto& m : rel.members())
+          if (m.type() == osmium::item_type::way) member_ways.insert(m.ref());
+    }
+  }
+  relations.close();
+}
+
 }  // namespace
 
 SourceModel read_osm(const std::filesystem::path& file, const ImportOptions& options) {
@@ -529,8 +551,7 @@ bool stream_osm(const std::filesystem::path& file, const ImportOptions& options,
   PartParents part_parent;
   osmium::area::Assembler::config_type assembler_config;
   assembler_config.create_empty_areas = false;
-  osmium::area::MultipolygonManager<osmium::area::Assembler> mp_manager{assembler_config,
-                                                                        building_filter()};
+  BuildingAreas mp_manager{assembler_config, building_filter()};
   // Member ways of building multipolygons: they go to the manager even when not wanted.
   std::unordered_set<osmium::object_id_type> member_ways;
   std::set<osmium::object_id_type> done_ways, done_relations;
@@ -547,19 +568,7 @@ bool stream_osm(const std::filesystem::path& file, const ImportOptions& options,
     }
   };
   try {
-    osmium::io::Reader relations{osm_file, osmium::osm_entity_bits::relation};
-    while (osmium::memory::Buffer buffer = relations.read()) {
-      for (const auto& rel : buffer.select<osmium::Relation>()) {
-        mp_manager.relation(rel);
-        add_building_parts(rel, part_parent);
-        candidates.relation(rel);
-        const char* type = rel.tags().get_value_by_key("type");
-        if (type != nullptr && std::string_view(type) == "multipolygon" && is_building(rel.tags()))
-          for (const auto& m : rel.members())
-            if (m.type() == osmium::item_type::way) member_ways.insert(m.ref());
-      }
-    }
-    relations.close();
+    read_building_relations(osm_file, mp_manager, part_parent, candidates, member_ways);
     mp_manager.prepare_for_lookup();
     using Index = osmium::index::map::FlexMem<osmium::unsigned_object_id_type, osmium::Location>;
     Index positive, negative;
