@@ -6,6 +6,7 @@
 #include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/importers.hpp"
+#include "support/cli.hpp"
 
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
@@ -361,6 +362,30 @@ TEST(CityTerrain, CityGmlKeepsItsOwnGround) {
     EXPECT_TRUE(tree.isNodeOccupied(below)) << t.id;
   }
   EXPECT_NEAR(lowest, 0.0, 0.05);
+}
+
+TEST(CityCli, CrsTilesInTheNamedCrsAndTerrainIsTaken) {
+  // `--crs` with --tile-size is the tiling CRS (for one bundle it stays the sources' CRS).
+  const fs::path city = process_dir() / "cli_crs";
+  const auto crs = helio::test::run_cli("import " + (kBerlin / "tile_3900_5819.gml").string() +
+                                        " --tile-size 500 --resolution 4 --crs EPSG:32632 --out " +
+                                        city.string());
+  ASSERT_EQ(crs.exit_code, 0) << crs.output;
+  EXPECT_EQ(load_city_manifest(city).crs, "EPSG:32632");
+  // Munich streamed onto a DEM: the program says what it streamed and held, and the tiles
+  // stand on the terrain.
+  const fs::path dem = write_munich_dem("cli.tif", 1.0, true);
+  const fs::path on_dem = process_dir() / "cli_terrain";
+  const auto t = helio::test::run_cli("import " + kMunich.string() +
+                                      " --tile-size 100 --resolution 2 --terrain " + dem.string() +
+                                      " --out " + on_dem.string());
+  ASSERT_EQ(t.exit_code, 0) << t.output;
+  EXPECT_NE(t.out.find("(1 streamed)"), std::string::npos) << t.out;
+  for (const auto& tile : load_city_manifest(on_dem).tiles) {
+    std::ifstream in(on_dem / tile.file / "metadata.json");
+    EXPECT_NEAR(nlohmann::json::parse(in).at("bbox").at("min").at(2).get<double>(), kTerrainM, 0.01)
+        << tile.id;
+  }
 }
 
 }  // namespace
