@@ -48,6 +48,16 @@ struct CityImportRequest {
   ImportOptions options;
   VoxelizeOptions voxelize;
   double tile_size_m = 1000.0;  ///< Whole metres, at least kMinTileSizeM.
+  /// Stream OSM files (read them in blocks, one pass for footprints, one per tile for its
+  /// buildings) instead of reading them whole; unsorted OSM files are read whole regardless.
+  bool stream_osm = true;
+  /// The projected CRS to tile in ("EPSG:N", `helio import --crs`), every source reprojected
+  /// into it with PROJ; empty: the sources' common CRS, or a UTM zone for geographic ones.
+  /// Not options.crs_override, which is the CRS of sources whose files name none.
+  std::string tiling_crs;
+  /// A raster DEM (`--terrain`) every tile stands on: OSM extrusions put on it, CityGML and
+  /// CityJSON keep their ground, the ground of every tile's square from it. Empty: flat.
+  std::filesystem::path terrain;
 };
 
 inline constexpr double kMinTileSizeM = 50.0;
@@ -56,6 +66,11 @@ inline constexpr double kMinTileSizeM = 50.0;
 struct CityImportResult {
   CityManifest manifest;
   std::size_t tiles_rebuilt = 0;
+  std::size_t streamed_sources = 0;  ///< Sources read by streaming (OSM files).
+  /// The most building meshes (Building objects with triangles) in memory at once while a
+  /// tile was built: all of every source read whole, plus the streamed sources' buildings of
+  /// that one tile (owned and reaching in). 0 when no tile was rebuilt.
+  std::size_t max_buildings_held = 0;
 };
 
 /// Source arguments to files: a directory gives its regular, non-hidden files (sorted); a
@@ -67,7 +82,9 @@ std::vector<std::filesystem::path> expand_sources(const std::vector<std::filesys
 /// Imports the sources as a city into `out` (created if missing). Tiles whose input digest is
 /// unchanged from the manifest already there are kept as they are; tiles no longer in the
 /// grid are removed; the manifest is written last, atomically. Throws CrsError when the
-/// sources are not in one projected CRS, RangeError for a bad tile size.
+/// sources are not in one CRS and no tiling CRS is given, or cannot be reprojected into
+/// it or the terrain DEM has none, InputError when the DEM does not cover the city's
+/// buildings, RangeError for a bad tile size.
 CityImportResult import_tiled_city(const CityImportRequest& request,
                                    const std::filesystem::path& out);
 
