@@ -3,5 +3,5 @@ file(GLOB HELIO_SHADOW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src
 helio_add_library(shadow SOURCES ${HELIO_SHADOW_SOURCES})
 helio_link_layer(shadow PUBLIC helio::mapping)
 helio_link_layer(shadow PRIVATE CGAL::CGAL PkgConfig::ERFA
-                                nlohmann_json::nlohmann_json OpenSSL::Crypto TBB::tbb
+                                nlohmann_json::nlohmann_json OpenSSL::Crypto TBB::tbb ZLIB::ZLIB
                                 Threads::Threads)

@@ -30,7 +30,8 @@ endfunction()
 helio_add_test_suite(mapping CGAL::CGAL nlohmann_json::nlohmann_json)
 # The geodesy and city tests check against PROJ and ERFA directly (independent conversions).
 target_link_libraries(helio_mapping_tests PRIVATE PROJ::proj PkgConfig::ERFA GDAL::GDAL)
-helio_add_test_suite(shadow CGAL::CGAL nlohmann_json::nlohmann_json assimp::assimp PkgConfig::ERFA)
+helio_add_test_suite(shadow CGAL::CGAL nlohmann_json::nlohmann_json assimp::assimp PkgConfig::ERFA
+                     ZLIB::ZLIB)
 helio_add_test_suite(planning nlohmann_json::nlohmann_json)
 helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
 helio_add_test_suite(server helio_asio nlohmann_json::nlohmann_json)

@@ -1,10 +1,13 @@
 // Shadow atlas: building over time slots, the file format (write, mmap + validate), queries.
+#include "atlas_codec.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
 #include "helio/mapping/units.hpp"
 #include "helio/shadow/atlas.hpp"
 #include "helio/shadow/sun.hpp"
 
+#include <tbb/parallel_for.h>
+#include <zlib.h>
 #include <nlohmann/json.hpp>
 
 #include <fcntl.h>
@@ -43,33 +46,50 @@ struct FileHeader {
   std::uint32_t nx, ny, nz, slot_count;
   double mesh_top_z_m;
   double step_s;
-  std::uint64_t range_count;
+  std::uint32_t block_side;   ///< Columns per block edge (16).
+  std::uint32_t value_bytes;  ///< Bytes per stored cell index: 1 when nz <= 255, else 2.
   std::uint64_t file_bytes;
   double ray_offset_m;
-  std::uint8_t reserved[64];
+  std::uint32_t directory_crc;  ///< CRC-32 of header (this field zero), slot table, indexes.
+  std::uint8_t reserved[60];
 };
 static_assert(sizeof(FileHeader) == 256);
 static_assert(offsetof(FileHeader, bundle_id) == 16);
 static_assert(offsetof(FileHeader, origin_lat_deg) == 80);
 static_assert(offsetof(FileHeader, nx) == 136);
 static_assert(offsetof(FileHeader, mesh_top_z_m) == 152);
-static_assert(offsetof(FileHeader, range_count) == 168);
-static_assert(offsetof(FileHeader, reserved) == 192);
+static_assert(offsetof(FileHeader, block_side) == 168);
+static_assert(offsetof(FileHeader, file_bytes) == 176);
+static_assert(offsetof(FileHeader, directory_crc) == 192);
 
 /// One slot-table entry (48 bytes).
 struct FileSlot {
   double unix_s;
   double sun[3];
-  std::uint64_t range_base;   ///< Index of the slot's first range in the range array.
-  std::uint64_t range_count;  ///< Ranges of this slot.
+  std::uint64_t data_offset;  ///< File offset of the slot's first block payload.
+  std::uint64_t data_bytes;   ///< Bytes of all its block payloads.
 };
 static_assert(sizeof(FileSlot) == 48);
-static_assert(sizeof(CellRange) == 4);
 
-std::uint64_t expected_file_bytes(std::uint64_t slots, std::uint64_t columns,
-                                  std::uint64_t ranges) {
-  return sizeof(FileHeader) + slots * sizeof(FileSlot) + slots * (columns + 1) * 4 + ranges * 4 +
-         kDigestBytes;
+/// One block-index entry: where the block's payload starts (relative to the slot's data) and
+/// its CRC-32. Each slot's index has blocks + 1 entries; the last holds the data size, CRC 0.
+struct IndexEntry {
+  std::uint32_t offset;
+  std::uint32_t crc;
+};
+static_assert(sizeof(IndexEntry) == 8);
+
+/// Header, slot table and block indexes: the part covered by the directory CRC.
+std::uint64_t directory_bytes(std::uint64_t slots, std::uint64_t blocks) {
+  return sizeof(FileHeader) + slots * sizeof(FileSlot) + slots * (blocks + 1) * sizeof(IndexEntry);
+}
+
+/// CRC-32 of the directory: the header with its directory_crc field zero, then `rest`.
+std::uint32_t directory_crc(FileHeader h, const std::uint8_t* rest, std::size_t rest_bytes) {
+  h.directory_crc = 0;
+  const std::uint32_t head = codec::crc32_of(reinterpret_cast<const std::uint8_t*>(&h), sizeof h);
+  return static_cast<std::uint32_t>(
+      ::crc32_combine(head, codec::crc32_of(rest, rest_bytes), static_cast<z_off_t>(rest_bytes)));
 }
 
 }  // namespace
@@ -115,9 +135,11 @@ AtlasData build_atlas(const mapping::CityMesh& mesh, const std::string& bundle_i
   return data;
 }
 
-void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
-  const AtlasGrid& g = data.grid;
-  const std::string name = file.string();
+namespace {
+
+/// Throws RangeError unless `data` can be written: bundle id length, one shadow per slot, each
+/// matching the grid, times increasing.
+void check_atlas_data(const AtlasData& data, const std::string& name) {
   if (data.bundle_id.size() > 64) {
     throw RangeError(name + ": bundle id longer than 64 characters");
   }
@@ -126,20 +148,24 @@ void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
                      std::to_string(data.shadows.size()) + " shadow sets");
   }
   if (data.slots.size() > 0xffffffffu) throw RangeError(name + ": too many slots");
-  const std::size_t cols = g.columns();
-  std::uint64_t total = 0;
+  const AtlasGrid& g = data.grid;
+  if (g.nx == 0 || g.ny == 0 || g.nz == 0 || g.nz > 65535 || g.columns() >= (1ull << 32)) {
+    throw RangeError(name + ": grid size outside the format's limits");
+  }
   for (std::size_t i = 0; i < data.slots.size(); ++i) {
     const SlotShadow& sh = data.shadows[i];
-    if (sh.offsets.size() != cols + 1 || sh.offsets.back() != sh.ranges.size()) {
+    if (sh.offsets.size() != g.columns() + 1 || sh.offsets.back() != sh.ranges.size()) {
       throw RangeError(name + ": slot " + std::to_string(i) + " does not match the grid");
     }
     if (i > 0 && !(data.slots[i].time > data.slots[i - 1].time)) {
       throw RangeError(name + ": slot times must increase strictly (slot " + std::to_string(i) +
                        ")");
     }
-    total += sh.ranges.size();
   }
+}
 
+FileHeader make_header(const AtlasData& data, std::uint64_t file_bytes) {
+  const AtlasGrid& g = data.grid;
   FileHeader h{};
   std::memcpy(h.magic, kMagic, 8);
   h.version = kAtlasFormatVersion;
@@ -158,20 +184,43 @@ void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
   h.slot_count = static_cast<std::uint32_t>(data.slots.size());
   h.mesh_top_z_m = data.mesh_top_z_m;
   h.step_s = data.step_s;
-  h.range_count = total;
-  h.file_bytes = expected_file_bytes(data.slots.size(), cols, total);
+  h.block_side = codec::kBlockSide;
+  h.value_bytes = codec::value_bytes(g.nz);
+  h.file_bytes = file_bytes;
   h.ray_offset_m = kShadowRayOffsetM;
+  return h;
+}
 
-  std::vector<FileSlot> table(data.slots.size());
-  std::uint64_t base = 0;
-  for (std::size_t i = 0; i < data.slots.size(); ++i) {
+}  // namespace
+
+void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
+  const std::string name = file.string();
+  check_atlas_data(data, name);
+  const std::size_t n = data.slots.size();
+  const std::size_t blocks = codec::block_layout(data.grid).blocks();
+  // Slots encode independently (deterministic: each slot's bytes depend on that slot only).
+  std::vector<codec::EncodedSlot> enc(n);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    enc[i] =
+        codec::encode_slot(data.shadows[i], data.grid, name + ": slot " + std::to_string(i) + ": ");
+  });
+  const std::uint64_t dir_bytes = directory_bytes(n, blocks);
+  std::vector<std::uint8_t> rest(dir_bytes - sizeof(FileHeader));  // slot table + indexes
+  std::uint64_t at = dir_bytes;
+  for (std::size_t i = 0; i < n; ++i) {
     const auto& s = data.slots[i];
-    table[i] = {s.time.unix_s,
-                {s.sun_enu.x(), s.sun_enu.y(), s.sun_enu.z()},
-                base,
-                data.shadows[i].ranges.size()};
-    base += data.shadows[i].ranges.size();
+    const FileSlot fs{
+        s.time.unix_s, {s.sun_enu.x(), s.sun_enu.y(), s.sun_enu.z()}, at, enc[i].data.size()};
+    std::memcpy(rest.data() + i * sizeof(FileSlot), &fs, sizeof fs);
+    auto* index = rest.data() + n * sizeof(FileSlot) + i * (blocks + 1) * sizeof(IndexEntry);
+    for (std::size_t b = 0; b <= blocks; ++b) {
+      const IndexEntry e{enc[i].offsets[b], b < blocks ? enc[i].crcs[b] : 0u};
+      std::memcpy(index + b * sizeof(IndexEntry), &e, sizeof e);
+    }
+    at += enc[i].data.size();
   }
+  FileHeader h = make_header(data, at + kDigestBytes);
+  h.directory_crc = directory_crc(h, rest.data(), rest.size());
 
   write_file_atomically(file, [&](const std::filesystem::path& tmp) {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
@@ -180,15 +229,14 @@ void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
     }
     Sha256 sha;
     bool ok = true;
-    auto put = [&](const void* p, std::size_t n) {
-      if (n == 0) return;
-      sha.update(p, n);
-      ok = ok && std::fwrite(p, 1, n, f) == n;
+    auto put = [&](const void* p, std::size_t bytes) {
+      if (bytes == 0) return;
+      sha.update(p, bytes);
+      ok = ok && std::fwrite(p, 1, bytes, f) == bytes;
     };
     put(&h, sizeof h);
-    put(table.data(), table.size() * sizeof(FileSlot));
-    for (const auto& sh : data.shadows) put(sh.offsets.data(), sh.offsets.size() * 4);
-    for (const auto& sh : data.shadows) put(sh.ranges.data(), sh.ranges.size() * 4);
+    put(rest.data(), rest.size());
+    for (const auto& e : enc) put(e.data.data(), e.data.size());
     const auto digest = sha.digest();
     ok = ok && std::fwrite(digest.data(), 1, digest.size(), f) == digest.size();
     ok = (std::fclose(f) == 0) && ok;
@@ -200,6 +248,12 @@ void write_atlas(const AtlasData& data, const std::filesystem::path& file) {
 // Reading.
 
 struct Atlas::Impl {
+  /// One slot in the mapped file: its block index (blocks + 1 entries) and its block data.
+  struct SlotView {
+    const IndexEntry* index = nullptr;
+    const std::uint8_t* data = nullptr;
+  };
+
   std::string file;
   void* map = nullptr;
   std::size_t bytes = 0;
@@ -207,13 +261,14 @@ struct Atlas::Impl {
   std::string sha256;
   mapping::GeoPoint origin;
   AtlasGrid grid;
+  codec::BlockLayout layout;
+  unsigned value_bytes = 1;
   double inv_res = 1;
   double mesh_top = 0;
   double step_s = 0;
   bool top_covers_mesh = false;
   std::vector<AtlasSlot> slots;
-  std::vector<const std::uint32_t*> slot_offsets;  ///< Per slot: columns + 1 offsets.
-  std::vector<const CellRange*> slot_ranges;       ///< Per slot: its first range.
+  std::vector<SlotView> views;
 
   ~Impl() {
     if (map) ::munmap(map, bytes);
@@ -223,18 +278,27 @@ struct Atlas::Impl {
   const unsigned char* base() const { return static_cast<const unsigned char*>(map); }
   /// Maps the whole file read-only (it must be at least a header and a digest long).
   void map_file(const std::filesystem::path& path);
-  /// The header, once magic, version, sizes and the SHA-256 of the whole file check out.
+  /// The header, once magic, version and size check out.
   FileHeader read_header();
   /// Bundle id (checked against `expected` unless empty), origin, grid and time step.
   void read_identity(const FileHeader& h, const std::string& expected);
-  /// Checks the grid values and that the header's counts give exactly the file's size.
-  void check_grid(const FileHeader& h) const;
-  /// The slot table, each slot's column offsets and cell ranges checked.
+  /// Checks the grid values and the block layout; verifies the directory CRC.
+  void check_grid(const FileHeader& h);
+  /// The slot table and each slot's block index, checked against the file's size.
   void read_slots(const FileHeader& h);
-  /// One slot's column offsets `off` (columns + 1) into its `count` ranges `rng`: in order,
-  /// and each column's ranges non-empty, inside [0, nz] and strictly increasing.
-  void check_columns(const std::string& where, const std::uint32_t* off, const CellRange* rng,
-                     std::uint64_t cols, std::uint32_t nz, std::uint64_t count) const;
+  /// Every block of every slot: its CRC-32 and its structure (parallel over slots).
+  void check_blocks() const;
+  /// Slot i's problem, "" when every block checks out.
+  std::string check_slot(std::size_t i) const;
+  /// SHA-256 of everything before the trailing digest, against that digest.
+  void check_sha256();
+
+  /// Payload of block b of slot i and its size.
+  const std::uint8_t* block(std::size_t i, std::size_t b, std::size_t& n) const {
+    const IndexEntry* e = views[i].index + b;
+    n = e[1].offset - e[0].offset;
+    return views[i].data + e[0].offset;
+  }
 };
 
 void Atlas::Impl::map_file(const std::filesystem::path& path) {
@@ -263,6 +327,12 @@ FileHeader Atlas::Impl::read_header() {
   FileHeader h;
   std::memcpy(&h, base(), sizeof h);
   if (std::memcmp(h.magic, kMagic, 8) != 0) fail("not a shadow atlas (bad magic)");
+  if (h.version == kAtlasFormatVersionPerColumn) {
+    fail(
+        "atlas format version 1 (per-column ranges) is no longer read; this program reads "
+        "version " +
+        std::to_string(kAtlasFormatVersion) + ": rebuild the atlas with `helio atlas`");
+  }
   if (h.version != kAtlasFormatVersion) {
     fail("atlas format version " + std::to_string(h.version) + ", this program reads " +
          std::to_string(kAtlasFormatVersion));
@@ -272,23 +342,11 @@ FileHeader Atlas::Impl::read_header() {
     fail("truncated or extended: " + std::to_string(bytes) + " bytes, header says " +
          std::to_string(h.file_bytes));
   }
-  // Checksum before anything else is trusted.
-  Sha256 sha;
-  sha.update(base(), bytes - kDigestBytes);
-  const auto d = sha.digest();
-  if (std::memcmp(d.data(), base() + bytes - kDigestBytes, kDigestBytes) != 0) {
-    fail("checksum mismatch (SHA-256): the file is corrupted");
-  }
-  sha256 = to_hex(d.data(), d.size());
   return h;
 }
 
 void Atlas::Impl::read_identity(const FileHeader& h, const std::string& expected) {
-  if (h.bundle_id[63] != '\0' && std::memchr(h.bundle_id, '\0', 64) == nullptr) {
-    bundle_id.assign(h.bundle_id, 64);
-  } else {
-    bundle_id.assign(h.bundle_id, ::strnlen(h.bundle_id, 64));
-  }
+  bundle_id.assign(h.bundle_id, ::strnlen(h.bundle_id, 64));
   if (!expected.empty() && bundle_id != expected) {
     fail("built for bundle '" + bundle_id + "', not for bundle '" + expected + "'");
   }
@@ -296,53 +354,39 @@ void Atlas::Impl::read_identity(const FileHeader& h, const std::string& expected
   grid = {h.x_min_m, h.y_min_m, h.z0_m, h.resolution_m, h.nx, h.ny, h.nz};
 }
 
-void Atlas::Impl::check_grid(const FileHeader& h) const {
+void Atlas::Impl::check_grid(const FileHeader& h) {
+  if (h.nx == 0 || h.ny == 0 || h.nz == 0 || h.nz > 65535) fail("header grid size is invalid");
+  const std::uint64_t cols = std::uint64_t{h.nx} * h.ny;
+  if (cols >= (std::uint64_t{1} << 32)) fail("header grid has too many columns");
+  if (h.block_side != codec::kBlockSide || h.value_bytes != codec::value_bytes(h.nz)) {
+    fail("header block layout is invalid");
+  }
+  layout = codec::block_layout({0, 0, 0, 1, h.nx, h.ny, h.nz});
+  // Every factor is bounded by the file size before the product is formed.
+  if (h.slot_count > bytes / sizeof(FileSlot) || layout.blocks() > bytes / sizeof(IndexEntry) ||
+      directory_bytes(h.slot_count, layout.blocks()) > bytes - kDigestBytes) {
+    fail("header counts exceed the file size");
+  }
+  // The directory (header, slot table, block indexes) is checked before any of it is used.
+  const std::uint64_t dir = directory_bytes(h.slot_count, layout.blocks());
+  if (directory_crc(h, base() + sizeof(FileHeader), dir - sizeof(FileHeader)) != h.directory_crc) {
+    fail(
+        "checksum mismatch (CRC-32) in the header, slot table or block index: the file is "
+        "corrupted");
+  }
   if (!(h.resolution_m > 0) || !std::isfinite(h.resolution_m) || !std::isfinite(h.x_min_m) ||
       !std::isfinite(h.y_min_m) || !std::isfinite(h.z0_m) || !std::isfinite(h.mesh_top_z_m) ||
       !std::isfinite(h.step_s) || h.step_s < 0) {
     fail("header holds a non-finite or non-positive grid value");
   }
-  if (h.nx == 0 || h.ny == 0 || h.nz == 0 || h.nz > 65535) fail("header grid size is invalid");
-  const std::uint64_t cols = std::uint64_t{h.nx} * h.ny;
-  if (cols >= (std::uint64_t{1} << 32)) fail("header grid has too many columns");
-  // Sizes in 128 bits would be overkill: every factor is bounded by the file size first.
-  if (h.slot_count > bytes / sizeof(FileSlot) || h.range_count > bytes / 4 || cols > bytes / 4) {
-    fail("header counts exceed the file size");
-  }
-  if (expected_file_bytes(h.slot_count, cols, h.range_count) != bytes) {
-    fail("size mismatch: header counts need " +
-         std::to_string(expected_file_bytes(h.slot_count, cols, h.range_count)) +
-         " bytes, the file has " + std::to_string(bytes));
-  }
-}
-
-void Atlas::Impl::check_columns(const std::string& where, const std::uint32_t* off,
-                                const CellRange* rng, std::uint64_t cols, std::uint32_t nz,
-                                std::uint64_t count) const {
-  if (off[0] != 0 || off[cols] != count) fail(where + "column offsets do not span");
-  for (std::uint64_t c = 0; c < cols; ++c) {
-    if (off[c + 1] < off[c] || off[c + 1] > count) {
-      fail(where + "column offset " + std::to_string(c) + " out of order or range");
-    }
-    std::uint32_t prev_end = 0;
-    for (std::uint32_t r = off[c]; r < off[c + 1]; ++r) {
-      const CellRange cr = rng[r];
-      if (!(cr.k0 < cr.k1) || cr.k1 > nz || (r > off[c] && cr.k0 <= prev_end)) {
-        fail(where + "column " + std::to_string(c) + " has an invalid cell range");
-      }
-      prev_end = cr.k1;
-    }
-  }
+  value_bytes = h.value_bytes;
 }
 
 void Atlas::Impl::read_slots(const FileHeader& h) {
-  const std::uint64_t cols = std::uint64_t{h.nx} * h.ny;
+  const std::size_t blocks = layout.blocks();
   const unsigned char* table = base() + sizeof(FileHeader);
-  const auto* offsets =
-      reinterpret_cast<const std::uint32_t*>(table + h.slot_count * sizeof(FileSlot));
-  const auto* ranges =
-      reinterpret_cast<const CellRange*>(offsets + std::uint64_t{h.slot_count} * (cols + 1));
-  std::uint64_t next_base = 0;
+  const unsigned char* indexes = table + std::size_t{h.slot_count} * sizeof(FileSlot);
+  std::uint64_t next = directory_bytes(h.slot_count, blocks);
   for (std::uint32_t i = 0; i < h.slot_count; ++i) {
     FileSlot fs;
     std::memcpy(&fs, table + i * sizeof(FileSlot), sizeof fs);
@@ -352,18 +396,66 @@ void Atlas::Impl::read_slots(const FileHeader& h) {
       fail(where + "non-finite time or sun vector");
     }
     if (i > 0 && !(fs.unix_s > slots.back().time.unix_s)) fail(where + "times not increasing");
-    if (fs.range_base != next_base || fs.range_count > h.range_count - fs.range_base) {
-      fail(where + "range base/count outside the range array");
+    if (fs.data_offset != next || fs.data_bytes > bytes - kDigestBytes - next) {
+      fail(where + "block data outside the file");
     }
-    next_base += fs.range_count;
-    const std::uint32_t* off = offsets + std::uint64_t{i} * (cols + 1);
-    const CellRange* rng = ranges + fs.range_base;
-    check_columns(where, off, rng, cols, h.nz, fs.range_count);
+    next += fs.data_bytes;
+    // Index entries are 8-byte aligned: the directory's parts are multiples of 8 bytes long.
+    const auto* index =
+        reinterpret_cast<const IndexEntry*>(indexes + std::size_t{i} * (blocks + 1) * 8);
+    if (index[0].offset != 0 || index[blocks].offset != fs.data_bytes || index[blocks].crc != 0) {
+      fail(where + "block index does not span the slot's data");
+    }
+    for (std::size_t b = 0; b < blocks; ++b) {
+      if (index[b + 1].offset < index[b].offset) {
+        fail(where + "block offset " + std::to_string(b + 1) + " out of order");
+      }
+    }
     slots.push_back({UtcTime{fs.unix_s}, Eigen::Vector3d(fs.sun[0], fs.sun[1], fs.sun[2])});
-    slot_offsets.push_back(off);
-    slot_ranges.push_back(rng);
+    views.push_back({index, base() + fs.data_offset});
   }
-  if (next_base != h.range_count) fail("range array longer than the slots use");
+  if (next != bytes - kDigestBytes) fail("block data shorter than the file");
+}
+
+std::string Atlas::Impl::check_slot(std::size_t i) const {
+  for (std::size_t b = 0; b < layout.blocks(); ++b) {
+    std::size_t n;
+    const std::uint8_t* p = block(i, b, n);
+    const std::uint32_t bx = static_cast<std::uint32_t>(b % layout.bx);
+    const std::uint32_t by = static_cast<std::uint32_t>(b / layout.bx);
+    const std::uint32_t x0 = bx * codec::kBlockSide, y0 = by * codec::kBlockSide;
+    const std::uint32_t cx = std::min(codec::kBlockSide, grid.nx - x0);
+    const std::uint32_t cy = std::min(codec::kBlockSide, grid.ny - y0);
+    const std::string where = "slot " + std::to_string(i) + ", block " + std::to_string(b) +
+                              " (columns ix " + std::to_string(x0) + ".." +
+                              std::to_string(x0 + cx - 1) + ", iy " + std::to_string(y0) + ".." +
+                              std::to_string(y0 + cy - 1) + "): ";
+    if (codec::crc32_of(p, n) != views[i].index[b].crc) {
+      return where + "checksum mismatch (CRC-32): the block is corrupted";
+    }
+    const std::string problem = codec::check_block(p, n, cx, cy, grid.nz);
+    if (!problem.empty()) return where + problem;
+  }
+  return {};
+}
+
+void Atlas::Impl::check_blocks() const {
+  std::vector<std::string> problems(slots.size());
+  tbb::parallel_for(std::size_t{0}, slots.size(),
+                    [&](std::size_t i) { problems[i] = check_slot(i); });
+  for (const std::string& p : problems) {
+    if (!p.empty()) fail(p);  // the first corrupt slot, whatever the threads' order
+  }
+}
+
+void Atlas::Impl::check_sha256() {
+  Sha256 sha;
+  sha.update(base(), bytes - kDigestBytes);
+  const auto d = sha.digest();
+  if (std::memcmp(d.data(), base() + bytes - kDigestBytes, kDigestBytes) != 0) {
+    fail("checksum mismatch (SHA-256 of the whole file): the file is corrupted");
+  }
+  sha256 = to_hex(d.data(), d.size());
 }
 
 Atlas::Atlas() : impl_(std::make_unique<Impl>()) {}
@@ -376,13 +468,15 @@ Atlas Atlas::open(const std::filesystem::path& file, const std::string& expected
   Impl& m = *atlas.impl_;
   m.map_file(file);
   const FileHeader h = m.read_header();
-  m.read_identity(h, expected_bundle_id);
   m.check_grid(h);
+  m.read_identity(h, expected_bundle_id);
   m.inv_res = 1.0 / h.resolution_m;
   m.mesh_top = h.mesh_top_z_m;
   m.step_s = h.step_s;
   m.top_covers_mesh = m.grid.z_top_m() >= m.mesh_top;
   m.read_slots(h);
+  m.check_blocks();
+  m.check_sha256();
   return atlas;
 }
 
@@ -396,12 +490,16 @@ const std::string& Atlas::sha256() const { return impl_->sha256; }
 std::size_t Atlas::slot_count() const { return impl_->slots.size(); }
 AtlasSlot Atlas::slot(std::size_t i) const { return impl_->slots[i]; }
 
-std::span<const CellRange> Atlas::column(std::size_t slot, std::uint32_t ix,
-                                         std::uint32_t iy) const {
-  const std::size_t c = std::size_t{iy} * impl_->grid.nx + ix;
-  const std::uint32_t* off = impl_->slot_offsets[slot];
-  const CellRange* r = impl_->slot_ranges[slot];
-  return {r + off[c], r + off[c + 1]};
+std::span<const CellRange> Atlas::column(std::size_t slot, std::uint32_t ix, std::uint32_t iy,
+                                         std::vector<CellRange>& buffer) const {
+  const Impl& m = *impl_;
+  buffer.clear();
+  const std::size_t b = std::size_t{iy / codec::kBlockSide} * m.layout.bx + ix / codec::kBlockSide;
+  const unsigned j = (iy % codec::kBlockSide) * codec::kBlockSide + ix % codec::kBlockSide;
+  std::size_t n;
+  const std::uint8_t* p = m.block(slot, b, n);
+  codec::decode_column(p, n, j, m.grid.nz, buffer);
+  return buffer;
 }
 
 Light Atlas::lookup(const Eigen::Vector3d& p, std::size_t slot) const {
@@ -417,15 +515,14 @@ Light Atlas::lookup(const Eigen::Vector3d& p, std::size_t slot) const {
     if (std::isnan(fz)) return Light::kUnknown;
     return m.top_covers_mesh ? Light::kSunlit : Light::kUnknown;
   }
-  const std::size_t c = static_cast<std::size_t>(fy) * g.nx + static_cast<std::size_t>(fx);
-  const std::uint32_t k = static_cast<std::uint32_t>(fz);
-  const std::uint32_t* off = m.slot_offsets[slot];
-  const CellRange* r = m.slot_ranges[slot];
-  for (std::uint32_t i = off[c], e = off[c + 1]; i < e; ++i) {
-    if (k < r[i].k0) return Light::kSunlit;
-    if (k < r[i].k1) return Light::kShaded;
-  }
-  return Light::kSunlit;
+  const auto ix = static_cast<std::uint32_t>(fx), iy = static_cast<std::uint32_t>(fy);
+  const std::size_t b = std::size_t{iy / codec::kBlockSide} * m.layout.bx + ix / codec::kBlockSide;
+  const unsigned j = (iy % codec::kBlockSide) * codec::kBlockSide + ix % codec::kBlockSide;
+  std::size_t n;
+  const std::uint8_t* blk = m.block(slot, b, n);
+  return codec::block_shaded(blk, n, j, static_cast<std::uint32_t>(fz), m.value_bytes)
+             ? Light::kShaded
+             : Light::kSunlit;
 }
 
 std::optional<std::size_t> Atlas::slot_for(UtcTime t) const {
@@ -488,13 +585,14 @@ nlohmann::json describe_atlas(const std::filesystem::path& file) {
   j["file_bytes"] = a.file_bytes();
   j["sha256"] = a.sha256();
   nlohmann::json slots = nlohmann::json::array();
+  std::vector<CellRange> buffer;
   const double cells = static_cast<double>(g.columns()) * g.nz;
   for (std::size_t i = 0; i < a.slot_count(); ++i) {
     const AtlasSlot s = a.slot(i);
     std::uint64_t shaded = 0;
     for (std::uint32_t iy = 0; iy < g.ny; ++iy) {
       for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
-        for (const CellRange& r : a.column(i, ix, iy)) shaded += r.k1 - r.k0;
+        for (const CellRange& r : a.column(i, ix, iy, buffer)) shaded += r.k1 - r.k0;
       }
     }
     const double az = rad_to_deg(std::atan2(s.sun_enu.x(), s.sun_enu.y()));

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 #include <openssl/evp.h>
+#include <zlib.h>
 #include <nlohmann/json.hpp>
 
 #include <unistd.h>
@@ -339,7 +340,8 @@ TEST_F(AtlasFile, RoundTripKeepsEveryRange) {
     EXPECT_EQ(a.slot(s).sun_enu, slots_[s].sun_enu);
     for (std::uint32_t iy = 0; iy < g.ny; ++iy)
       for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
-        const auto mine = a.column(s, ix, iy);
+        std::vector<CellRange> buffer;
+        const auto mine = a.column(s, ix, iy, buffer);
         const auto orig = data_.shadows[s].column(std::size_t{iy} * g.nx + ix);
         ASSERT_TRUE(std::equal(mine.begin(), mine.end(), orig.begin(), orig.end()));
         for (std::uint32_t k = 0; k < g.nz; k += 3) {
@@ -429,19 +431,27 @@ TEST_F(AtlasFile, BadMagicAndVersionAreRefused) {
 }
 
 TEST_F(AtlasFile, BadOffsetWithValidChecksumIsRefused) {
-  // Structural validation does not rely on the checksum: corrupt one column offset and
-  // re-sign the file.
+  // Structural validation does not rely on the checksums: corrupt one block offset of slot 0's
+  // index, then re-sign the directory (CRC-32 over the header with its CRC field at byte 192
+  // zeroed, the slot table and the indexes) and the whole file (SHA-256).
   auto b = bytes();
   const std::size_t slots = 3;
-  const std::size_t offsets_at = 256 + 48 * slots;
+  const std::size_t blocks = std::size_t{(data_.grid.nx + 15) / 16} * ((data_.grid.ny + 15) / 16);
+  const std::size_t index_at = 256 + 48 * slots;
+  const std::size_t directory = index_at + slots * (blocks + 1) * 8;
   std::uint32_t v = 0xfffffff0u;
-  std::memcpy(b.data() + offsets_at + 4 * 7, &v, 4);
+  std::memcpy(b.data() + index_at + 8 * 1, &v, 4);
+  std::memset(b.data() + 192, 0, 4);
+  const auto* bytes_u8 = reinterpret_cast<const Bytef*>(b.data());
+  const auto crc = static_cast<std::uint32_t>(
+      ::crc32(::crc32(0L, Z_NULL, 0), bytes_u8, static_cast<uInt>(directory)));
+  std::memcpy(b.data() + 192, &crc, 4);
   unsigned char d[32];
   unsigned int len = 0;
   EVP_Digest(b.data(), b.size() - 32, d, &len, EVP_sha256(), nullptr);
   std::memcpy(b.data() + b.size() - 32, d, 32);
   put(b);
-  expect_refused("column offset");
+  expect_refused("block offset");
 }
 
 TEST_F(AtlasFile, DescribeListsSlots) {

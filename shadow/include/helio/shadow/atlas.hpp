@@ -7,10 +7,12 @@
 // contains the point. Construction shears space so that sun rays are vertical and rasterises
 // each triangle's shadow prism column by column (docs/atlas.md).
 //
-// File format (little-endian, docs/atlas.md): a 256-byte header (magic "HELIOATL", version,
-// bundle id, origin, grid, slot count), a slot table (UTC time, sun vector, base and count in
-// the range array), per slot the column offsets, one range array, and a SHA-256 of all that.
-// Read by mmap; every offset is validated before use.
+// File format version 2 (little-endian, docs/atlas.md): a 256-byte header (magic "HELIOATL",
+// version, bundle id, origin, grid, slot count, CRC-32 of the directory), a slot table (UTC
+// time, sun vector, where the slot's blocks are), per slot an index of blocks of 16 x 16
+// columns (offset and CRC-32 of each), the blocks (empty when all sunlit, one byte when all
+// shaded, else two-bit column codes and compact ranges), and a SHA-256 of all that. Read by
+// mmap; every block's checksum and structure is verified on open.
 #pragma once
 
 #include "helio/mapping/city_model.hpp"
@@ -33,7 +35,9 @@
 
 namespace helio::shadow {
 
-inline constexpr std::uint32_t kAtlasFormatVersion = 1;
+inline constexpr std::uint32_t kAtlasFormatVersion = 2;
+/// The earlier per-column format: refused by Atlas::open with a message to rebuild.
+inline constexpr std::uint32_t kAtlasFormatVersionPerColumn = 1;
 
 /// Shaded cells [k0, k1) of one column, k1 > k0, cell indices counted up from the ground.
 struct CellRange {
@@ -173,7 +177,8 @@ enum class Light : std::uint8_t {
 /// otherwise kShaded if the sun is below the horizon at t, else kUnknown.
 class Atlas {
  public:
-  /// Maps and validates `file`: header, sizes, every offset and range, and the SHA-256.
+  /// Maps and validates `file`: header, sizes, the directory CRC-32, every block's CRC-32 and
+  /// structure (a corrupt block is named by slot and block), and the SHA-256 of the file.
   /// A non-empty expected_bundle_id must match. Throws InputError naming file and problem.
   static Atlas open(const std::filesystem::path& file, const std::string& expected_bundle_id = {});
   ~Atlas();
@@ -185,15 +190,18 @@ class Atlas {
   const AtlasGrid& grid() const;
   double mesh_top_z_m() const;
   double step_s() const;
-  /// Size of the file, bytes, and its SHA-256 (hex) as verified on open.
+  /// Size of the file, bytes, and the SHA-256 (hex) of all its bytes but the trailing digest,
+  /// as verified on open.
   std::size_t file_bytes() const;
   const std::string& sha256() const;
   std::size_t slot_count() const;
   /// Slot i's time and sun vector; i < slot_count() (unchecked).
   AtlasSlot slot(std::size_t i) const;
 
-  /// Ranges of column (ix, iy) in slot i, unchecked.
-  std::span<const CellRange> column(std::size_t slot, std::uint32_t ix, std::uint32_t iy) const;
+  /// Ranges of column (ix, iy) in slot i, unchecked: decoded into `buffer` (cleared first),
+  /// which the returned span views.
+  std::span<const CellRange> column(std::size_t slot, std::uint32_t ix, std::uint32_t iy,
+                                    std::vector<CellRange>& buffer) const;
   /// Light at p in slot i (i < slot_count(), unchecked), by the point rules above.
   Light lookup(const Eigen::Vector3d& p, std::size_t slot) const;
   /// The slot that answers for time t by the time rule, if any.
