@@ -57,23 +57,50 @@ void put_column(std::vector<std::uint8_t>& data, std::span<const CellRange> col,
   }
 }
 
+/// Appends a ground block: map of the shaded columns, then their k1 in column order.
+void encode_ground_block(const SlotShadow& s, const AtlasGrid& g, std::uint32_t x0,
+                         std::uint32_t y0, std::uint32_t cx, std::uint32_t cy,
+                         std::vector<std::uint8_t>& out) {
+  const unsigned w = value_bytes(g.nz);
+  std::array<std::uint64_t, kMapWords> map{};
+  std::vector<std::uint8_t> values;
+  for (unsigned j = 0; j < kBlockColumns; ++j) {
+    const std::uint32_t lx = j % kBlockSide, ly = j / kBlockSide;
+    if (lx >= cx || ly >= cy) continue;
+    const auto col = s.column(std::size_t{y0 + ly} * g.nx + x0 + lx);
+    if (col.empty()) continue;
+    map[j / 64] |= std::uint64_t{1} << (j % 64);
+    put_value(values, col[0].k1, w);
+  }
+  out.push_back(kGroundOnly);
+  for (const std::uint64_t m : map) {
+    for (int b = 0; b < 8; ++b) out.push_back(static_cast<std::uint8_t>(m >> (8 * b)));
+  }
+  out.insert(out.end(), values.begin(), values.end());
+}
+
 /// Appends block (bx, by) of slot `s` to `out`.
 void encode_block(const SlotShadow& s, const AtlasGrid& g, std::uint32_t bx, std::uint32_t by,
                   std::vector<std::uint8_t>& out) {
   const unsigned w = value_bytes(g.nz);
   const std::uint32_t x0 = bx * kBlockSide, y0 = by * kBlockSide;
   const std::uint32_t cx = std::min(kBlockSide, g.nx - x0), cy = std::min(kBlockSide, g.ny - y0);
-  bool all_sunlit = true, all_shaded = true;
+  bool all_sunlit = true, all_shaded = true, ground_only = true;
   for (std::uint32_t ly = 0; ly < cy; ++ly) {
     for (std::uint32_t lx = 0; lx < cx; ++lx) {
       const auto col = s.column(std::size_t{y0 + ly} * g.nx + x0 + lx);
       all_sunlit = all_sunlit && col.empty();
       all_shaded = all_shaded && col.size() == 1 && col[0].k0 == 0 && col[0].k1 == g.nz;
+      ground_only = ground_only && (col.empty() || (col.size() == 1 && col[0].k0 == 0));
     }
   }
   if (all_sunlit) return;
   if (all_shaded) {
     out.push_back(kAllShaded);
+    return;
+  }
+  if (ground_only) {
+    encode_ground_block(s, g, x0, y0, cx, cy, out);
     return;
   }
   std::array<std::uint64_t, kWords> codes{};
@@ -163,12 +190,33 @@ std::size_t check_column(unsigned c, const std::uint8_t* d, std::size_t bytes_le
   return size;
 }
 
+std::string check_ground_block(const std::uint8_t* p, std::size_t n, std::uint32_t cols_x,
+                               std::uint32_t cols_y, std::uint32_t nz) {
+  if (n < kGroundHead) return "ground block shorter than its map";
+  const unsigned w = value_bytes(nz);
+  std::size_t shaded = 0;
+  for (unsigned j = 0; j < kBlockColumns; ++j) {
+    if (((load_u64(p + 1 + 8 * (j / 64)) >> (j % 64)) & 1u) == 0) continue;
+    if (j % kBlockSide >= cols_x || j / kBlockSide >= cols_y) {
+      return "column outside the grid is not sunlit";
+    }
+    ++shaded;
+  }
+  if (n != kGroundHead + shaded * w) return "ground block size does not match its map";
+  for (std::size_t i = 0; i < shaded; ++i) {
+    const std::uint32_t k1 = load_value(p + kGroundHead + i * w, w);
+    if (k1 < 1 || k1 > nz) return "ground block has an invalid cell range";
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string check_block(const std::uint8_t* p, std::size_t n, std::uint32_t cols_x,
                         std::uint32_t cols_y, std::uint32_t nz) {
   if (n == 0) return {};
   if (p[0] == kAllShaded) return n == 1 ? std::string() : "all-shaded block longer than 1 byte";
+  if (p[0] == kGroundOnly) return check_ground_block(p, n, cols_x, cols_y, nz);
   if (p[0] != kMixedNarrow && p[0] != kMixedWide) return "unknown block kind";
   const std::size_t head = 1 + kCodeBytes + kWords * prefix_bytes(p[0]);
   if (n < head) return "block shorter than its column codes";
@@ -207,6 +255,11 @@ void decode_column(const std::uint8_t* p, std::size_t n, unsigned j, std::uint32
     return;
   }
   const unsigned w = value_bytes(nz);
+  if (p[0] == kGroundOnly) {
+    const std::uint32_t k1 = ground_k1(p, j, w);
+    if (k1 > 0) out.push_back({0, static_cast<std::uint16_t>(k1)});
+    return;
+  }
   unsigned code;
   const std::uint8_t* d = column_data(p, j, w, code);
   auto v = [&](const std::uint8_t* q) { return static_cast<std::uint16_t>(load_value(q, w)); };

@@ -80,7 +80,7 @@ Column random_column(std::mt19937_64& rng, std::uint32_t nz, int kind) {
 }
 
 /// A slot of nx x ny columns whose blocks are, block by block, all sunlit, all shaded, all
-/// ground ranges, or random mixes of every column kind (`comb` adds comb columns).
+/// sunlit or ground ranges, or random mixes of every column kind (`comb` adds comb columns).
 std::vector<Column> random_slot(std::mt19937_64& rng, std::uint32_t nx, std::uint32_t ny,
                                 std::uint32_t nz, bool comb) {
   std::vector<Column> cols(std::size_t{nx} * ny);
@@ -94,7 +94,7 @@ std::vector<Column> random_slot(std::mt19937_64& rng, std::uint32_t nx, std::uin
         if (ix >= nx || iy >= ny) continue;
         Column& c = cols[std::size_t{iy} * nx + ix];
         if (pattern == 1) c = {{0, static_cast<std::uint16_t>(nz)}};
-        if (pattern == 2) c = random_column(rng, nz, 1);
+        if (pattern == 2) c = random_column(rng, nz, static_cast<int>(rng() % 2));
         if (pattern == 3) c = random_column(rng, nz, Kind(rng));
       }
   }
@@ -183,18 +183,25 @@ TEST(AtlasFormat, RandomSlotsOfEveryBlockKindRoundTrip) {
 TEST(AtlasFormat, SizesFollowTheDocumentedLayout) {
   // 40 x 20 columns: 3 x 2 blocks. Header 256, slot table 48 per slot, index 8 per block + 8 per
   // slot, trailing SHA-256 32; an all-sunlit block takes 0 bytes, an all-shaded one 1 byte, a
-  // mixed one 1 + 64 (codes) + 16 (prefixes) + its data: 1 byte per ground range when nz <= 255.
+  // mixed one 1 + 64 (codes) + 16 (prefixes) + its data (1 byte per cell index when
+  // nz <= 255), a ground block (only sunlit columns and ranges from the ground) 1 + 32 (map) + 1
+  // per shaded column.
   const std::uint32_t nx = 40, ny = 20, nz = 30;
   std::vector<Column> sunlit(nx * ny), shaded(nx * ny, Column{{0, nz}}), one(nx * ny);
   one[5] = {{0, 3}};            // block 0: one ground range, 1 byte
   one[41] = {{4, 9}};           // block 0: one floating range, 2 bytes
   one[700] = {{0, 2}, {5, 6}};  // block 4 (ix 20, iy 17): a list, 1 + 2 * 2 bytes
+  std::vector<Column> ground(nx * ny);
+  ground[2] = {{0, 30}};  // block 0
+  ground[35] = {{0, 1}};  // block 1 (ix 35, iy 0)
+  ground[75] = {{0, 7}};  // block 1 (ix 35, iy 1)
   const fs::path file = temp_file("sizes.atlas");
-  write_atlas(make_data(nx, ny, nz, {sunlit, shaded, one}), file);
-  const std::size_t blocks = 6, slots = 3, directory = 256 + slots * (48 + 8 * (blocks + 1));
-  const std::size_t mixed = 1 + 64 + 16;
-  EXPECT_EQ(fs::file_size(file), directory + 0 + 6 * 1 + (mixed + 3) + (mixed + 5) + 32);
-  expect_equal(Atlas::open(file), {sunlit, shaded, one});
+  write_atlas(make_data(nx, ny, nz, {sunlit, shaded, one, ground}), file);
+  const std::size_t blocks = 6, slots = 4, directory = 256 + slots * (48 + 8 * (blocks + 1));
+  const std::size_t mixed = 1 + 64 + 16, ground_head = 1 + 32;
+  EXPECT_EQ(fs::file_size(file), directory + 0 + 6 * 1 + (mixed + 3) + (mixed + 5) +
+                                     (ground_head + 1) + (ground_head + 2) + 32);
+  expect_equal(Atlas::open(file), {sunlit, shaded, one, ground});
   fs::remove(file);
 }
 
