@@ -202,6 +202,10 @@ TEST(AtlasFormat, SizesFollowTheDocumentedLayout) {
   EXPECT_EQ(fs::file_size(file), directory + 0 + 6 * 1 + (mixed + 3) + (mixed + 5) +
                                      (ground_head + 1) + (ground_head + 2) + 32);
   expect_equal(Atlas::open(file), {sunlit, shaded, one, ground});
+  // No slot at all: the header and the digest.
+  write_atlas(make_data(nx, ny, nz, {}), file);
+  EXPECT_EQ(fs::file_size(file), 256u + 32u);
+  EXPECT_EQ(Atlas::open(file).slot_count(), 0u);
   fs::remove(file);
 }
 
