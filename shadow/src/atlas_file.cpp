@@ -363,7 +363,9 @@ void Atlas::Impl::check_grid(const FileHeader& h) {
   }
   layout = codec::block_layout({0, 0, 0, 1, h.nx, h.ny, h.nz});
   // Every factor is bounded by the file size before the product is formed.
-  if (h.slot_count > bytes / sizeof(FileSlot) || layout.blocks() > bytes / sizeof(IndexEntry) ||
+  const std::uint64_t index_entries = bytes / sizeof(IndexEntry);
+  if (h.slot_count > bytes / sizeof(FileSlot) ||
+      (h.slot_count > 0 && layout.blocks() + 1 > index_entries / h.slot_count) ||
       directory_bytes(h.slot_count, layout.blocks()) > bytes - kDigestBytes) {
     fail("header counts exceed the file size");
   }
