@@ -63,20 +63,31 @@ void encode_ground_block(const SlotShadow& s, const AtlasGrid& g, std::uint32_t 
                          std::vector<std::uint8_t>& out) {
   const unsigned w = value_bytes(g.nz);
   std::array<std::uint64_t, kMapWords> map{};
-  std::vector<std::uint8_t> values;
+  std::vector<std::uint32_t> k1s;
   for (unsigned j = 0; j < kBlockColumns; ++j) {
     const std::uint32_t lx = j % kBlockSide, ly = j / kBlockSide;
     if (lx >= cx || ly >= cy) continue;
     const auto col = s.column(std::size_t{y0 + ly} * g.nx + x0 + lx);
     if (col.empty()) continue;
     map[j / 64] |= std::uint64_t{1} << (j % 64);
-    put_value(values, col[0].k1, w);
+    k1s.push_back(col[0].k1);
   }
-  out.push_back(kGroundOnly);
+  const auto [lo, hi] = std::minmax_element(k1s.begin(), k1s.end());
+  const std::uint32_t base = *lo;
+  const bool nibbles = *hi - base <= kNibbleMax && w + (k1s.size() + 1) / 2 < k1s.size() * w;
+  out.push_back(nibbles ? kGroundNibble : kGroundOnly);
   for (const std::uint64_t m : map) {
     for (int b = 0; b < 8; ++b) out.push_back(static_cast<std::uint8_t>(m >> (8 * b)));
   }
-  out.insert(out.end(), values.begin(), values.end());
+  if (!nibbles) {
+    for (const std::uint32_t k1 : k1s) put_value(out, k1, w);
+    return;
+  }
+  put_value(out, base, w);
+  for (std::size_t i = 0; i < k1s.size(); i += 2) {
+    const std::uint32_t high = i + 1 < k1s.size() ? k1s[i + 1] - base : 0;  // padding: 0
+    out.push_back(static_cast<std::uint8_t>((k1s[i] - base) | (high << 4)));
+  }
 }
 
 /// Appends block (bx, by) of slot `s` to `out`.
@@ -202,9 +213,14 @@ std::string check_ground_block(const std::uint8_t* p, std::size_t n, std::uint32
     }
     ++shaded;
   }
-  if (n != kGroundHead + shaded * w) return "ground block size does not match its map";
+  const bool nibbles = p[0] == kGroundNibble;
+  const std::size_t size = kGroundHead + (nibbles ? w + (shaded + 1) / 2 : shaded * w);
+  if (n != size || (nibbles && shaded == 0)) return "ground block size does not match its map";
+  if (nibbles && shaded % 2 == 1 && (p[n - 1] >> 4) != 0) return "ground block padding not zero";
   for (std::size_t i = 0; i < shaded; ++i) {
-    const std::uint32_t k1 = load_value(p + kGroundHead + i * w, w);
+    const std::uint8_t* q = p + kGroundHead;
+    const std::uint32_t k1 = nibbles ? load_value(q, w) + ((q[w + i / 2] >> (4 * (i % 2))) & 15u)
+                                     : load_value(q + i * w, w);
     if (k1 < 1 || k1 > nz) return "ground block has an invalid cell range";
   }
   return {};
@@ -216,7 +232,9 @@ std::string check_block(const std::uint8_t* p, std::size_t n, std::uint32_t cols
                         std::uint32_t cols_y, std::uint32_t nz) {
   if (n == 0) return {};
   if (p[0] == kAllShaded) return n == 1 ? std::string() : "all-shaded block longer than 1 byte";
-  if (p[0] == kGroundOnly) return check_ground_block(p, n, cols_x, cols_y, nz);
+  if (p[0] == kGroundOnly || p[0] == kGroundNibble) {
+    return check_ground_block(p, n, cols_x, cols_y, nz);
+  }
   if (p[0] != kMixedNarrow && p[0] != kMixedWide) return "unknown block kind";
   const std::size_t head = 1 + kCodeBytes + kWords * prefix_bytes(p[0]);
   if (n < head) return "block shorter than its column codes";
@@ -255,7 +273,7 @@ void decode_column(const std::uint8_t* p, std::size_t n, unsigned j, std::uint32
     return;
   }
   const unsigned w = value_bytes(nz);
-  if (p[0] == kGroundOnly) {
+  if (p[0] == kGroundOnly || p[0] == kGroundNibble) {
     const std::uint32_t k1 = ground_k1(p, j, w);
     if (k1 > 0) out.push_back({0, static_cast<std::uint16_t>(k1)});
     return;

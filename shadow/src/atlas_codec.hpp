@@ -5,10 +5,12 @@
 // A block's payload is empty (every column sunlit), one byte kAllShaded (every column [0, nz)),
 // a ground block (every column sunlit or one range from the ground [0, k1)): the kind byte, a
 // 256-bit map of the shaded columns in 4 little-endian 64-bit words, then k1 of each shaded
-// column in column order; or a mixed block: the kind byte, 256 two-bit column codes in 8
-// little-endian 64-bit words, 8 prefix offsets (uint16, or uint32 in a wide block) saying where
-// each word's first column's data starts, then the data of the columns that are not sunlit, in
-// column order. Values (cell indices and range counts) take w bytes, w = 1 when nz <= 255, else 2.
+// column in column order (or, when they lie within 15 of their least, that least k1 and
+// k1 - least in 4 bits each, low nibble first); or a mixed block: the kind byte, 256 two-bit column
+// codes in 8 little-endian 64-bit words, 8 prefix offsets (uint16, or uint32 in a wide block)
+// saying where each word's first column's data starts, then the data of the columns that are not
+// sunlit, in column order. Values (cell indices and range counts) take w bytes, w = 1 when nz <=
+// 255, else 2.
 #pragma once
 
 #include "helio/shadow/atlas.hpp"
@@ -30,9 +32,16 @@ inline constexpr std::size_t kCodeBytes = kWords * 8;
 inline constexpr std::size_t kNarrowLimit = 0xffff;  ///< Largest data section of a narrow block.
 
 /// First byte of a non-empty block payload.
-enum BlockKind : std::uint8_t { kAllShaded = 1, kMixedNarrow = 2, kMixedWide = 3, kGroundOnly = 4 };
+enum BlockKind : std::uint8_t {
+  kAllShaded = 1,
+  kMixedNarrow = 2,
+  kMixedWide = 3,
+  kGroundOnly = 4,
+  kGroundNibble = 5,  ///< Ground block whose k1 lie within base..base+15: 4 bits each.
+};
 inline constexpr std::uint32_t kMapWords = kBlockColumns / 64;  ///< Words of a ground block's map.
 inline constexpr std::size_t kGroundHead = 1 + kMapWords * 8;   ///< Kind byte and map.
+inline constexpr std::uint32_t kNibbleMax = 15;  ///< Largest k1 - base of a kGroundNibble block.
 /// Two-bit code of a column in a mixed block.
 enum ColumnCode : unsigned {
   kSunlit = 0,    ///< No range, no data.
@@ -131,8 +140,7 @@ inline const std::uint8_t* column_data(const std::uint8_t* p, unsigned j, unsign
   return data + off;
 }
 
-/// Is cell k (< nz) of column j shaded, in a valid block payload of n bytes?
-/// Ground block: column j's k1, or 0 when it is sunlit.
+/// Ground block (either kind): column j's k1, or 0 when it is sunlit.
 inline std::uint32_t ground_k1(const std::uint8_t* p, unsigned j, unsigned w) {
   const unsigned word = j / 64, bit = j % 64;
   const std::uint64_t bits = load_u64(p + 1 + 8 * word);
@@ -141,14 +149,19 @@ inline std::uint32_t ground_k1(const std::uint8_t* p, unsigned j, unsigned w) {
       static_cast<std::size_t>(std::popcount(bits & ((std::uint64_t{1} << bit) - 1)));
   for (unsigned i = 0; i < word; ++i)
     index += static_cast<std::size_t>(std::popcount(load_u64(p + 1 + 8 * i)));
+  if (p[0] == kGroundNibble) {
+    const std::uint8_t* q = p + kGroundHead;
+    return load_value(q, w) + ((q[w + index / 2] >> (4 * (index % 2))) & 15u);
+  }
   return load_value(p + kGroundHead + index * w, w);
 }
 
+/// Is cell k (< nz) of column j shaded, in a valid block payload of n bytes?
 inline bool block_shaded(const std::uint8_t* p, std::size_t n, unsigned j, std::uint32_t k,
                          unsigned w) {
   if (n == 0) return false;
   if (p[0] == kAllShaded) return true;
-  if (p[0] == kGroundOnly) return k < ground_k1(p, j, w);
+  if (p[0] == kGroundOnly || p[0] == kGroundNibble) return k < ground_k1(p, j, w);
   unsigned code;
   const std::uint8_t* d = column_data(p, j, w, code);
   switch (code) {

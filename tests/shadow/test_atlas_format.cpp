@@ -80,14 +80,16 @@ Column random_column(std::mt19937_64& rng, std::uint32_t nz, int kind) {
 }
 
 /// A slot of nx x ny columns whose blocks are, block by block, all sunlit, all shaded, all
-/// sunlit or ground ranges, or random mixes of every column kind (`comb` adds comb columns).
+/// sunlit or ground ranges (with any k1, or k1 within 15 of each other), or random mixes of every
+/// column kind (`comb` adds comb columns).
 std::vector<Column> random_slot(std::mt19937_64& rng, std::uint32_t nx, std::uint32_t ny,
                                 std::uint32_t nz, bool comb) {
   std::vector<Column> cols(std::size_t{nx} * ny);
-  std::uniform_int_distribution<int> Kind(0, comb ? 4 : 3), Pattern(0, 3);
+  std::uniform_int_distribution<int> Kind(0, comb ? 4 : 3), Pattern(0, 4);
   const std::uint32_t bx = (nx + kSide - 1) / kSide, by = (ny + kSide - 1) / kSide;
   for (std::uint32_t b = 0; b < bx * by; ++b) {
     const int pattern = Pattern(rng);
+    const std::uint32_t base = 1 + static_cast<std::uint32_t>(rng() % std::max(1u, nz - 15));
     for (std::uint32_t ly = 0; ly < kSide; ++ly)
       for (std::uint32_t lx = 0; lx < kSide; ++lx) {
         const std::uint32_t ix = (b % bx) * kSide + lx, iy = (b / bx) * kSide + ly;
@@ -96,6 +98,9 @@ std::vector<Column> random_slot(std::mt19937_64& rng, std::uint32_t nx, std::uin
         if (pattern == 1) c = {{0, static_cast<std::uint16_t>(nz)}};
         if (pattern == 2) c = random_column(rng, nz, static_cast<int>(rng() % 2));
         if (pattern == 3) c = random_column(rng, nz, Kind(rng));
+        if (pattern == 4 && rng() % 3 != 0) {  // ground ranges whose k1 lie within 15
+          c = {{0, static_cast<std::uint16_t>(std::min<std::uint32_t>(nz, base + rng() % 16))}};
+        }
       }
   }
   return cols;
@@ -185,7 +190,8 @@ TEST(AtlasFormat, SizesFollowTheDocumentedLayout) {
   // slot, trailing SHA-256 32; an all-sunlit block takes 0 bytes, an all-shaded one 1 byte, a
   // mixed one 1 + 64 (codes) + 16 (prefixes) + its data (1 byte per cell index when
   // nz <= 255), a ground block (only sunlit columns and ranges from the ground) 1 + 32 (map) + 1
-  // per shaded column.
+  // per shaded column, or 1 + 32 + 1 (the least k1) + 4 bits per shaded column when all its
+  // k1 lie within 15 of the least and that is smaller.
   const std::uint32_t nx = 40, ny = 20, nz = 30;
   std::vector<Column> sunlit(nx * ny), shaded(nx * ny, Column{{0, nz}}), one(nx * ny);
   one[5] = {{0, 3}};            // block 0: one ground range, 1 byte
@@ -193,14 +199,20 @@ TEST(AtlasFormat, SizesFollowTheDocumentedLayout) {
   one[700] = {{0, 2}, {5, 6}};  // block 4 (ix 20, iy 17): a list, 1 + 2 * 2 bytes
   std::vector<Column> ground(nx * ny);
   ground[2] = {{0, 30}};  // block 0
-  ground[35] = {{0, 1}};  // block 1 (ix 35, iy 0)
-  ground[75] = {{0, 7}};  // block 1 (ix 35, iy 1)
+  ground[35] = {{0, 1}};  // block 2 (ix 35, iy 0)
+  ground[75] = {{0, 7}};  // block 2 (ix 35, iy 1): 2 values, 1 byte each
+  const std::uint16_t near[5] = {10, 12, 20, 11, 25}, spread[5] = {1, 17, 3, 4, 5};
+  for (int i = 0; i < 5; ++i) {
+    ground[16 + i] = {{0, near[i]}};              // block 1: k1 within 15 of the least, 4 bits
+    ground[16 * 40 + 16 + i] = {{0, spread[i]}};  // block 4: 16 apart, 1 byte each
+  }
   const fs::path file = temp_file("sizes.atlas");
   write_atlas(make_data(nx, ny, nz, {sunlit, shaded, one, ground}), file);
   const std::size_t blocks = 6, slots = 4, directory = 256 + slots * (48 + 8 * (blocks + 1));
   const std::size_t mixed = 1 + 64 + 16, ground_head = 1 + 32;
   EXPECT_EQ(fs::file_size(file), directory + 0 + 6 * 1 + (mixed + 3) + (mixed + 5) +
-                                     (ground_head + 1) + (ground_head + 2) + 32);
+                                     (ground_head + 1) + (ground_head + 2) + (ground_head + 1 + 3) +
+                                     (ground_head + 5) + 32);
   expect_equal(Atlas::open(file), {sunlit, shaded, one, ground});
   // No slot at all: the header and the digest.
   write_atlas(make_data(nx, ny, nz, {}), file);
