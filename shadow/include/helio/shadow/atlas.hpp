@@ -11,7 +11,8 @@
 // version, bundle id, origin, grid, slot count, CRC-32 of the directory), a slot table (UTC
 // time, sun vector, where the slot's blocks are), per slot an index of blocks of 16 x 16
 // columns (offset and CRC-32 of each), the blocks (empty when all sunlit, one byte when all
-// shaded, else two-bit column codes and compact ranges), and a SHA-256 of all that. Read by
+// shaded, a map and 1 byte or 4 bits per shaded column when all are shaded from the ground
+// up, else two-bit column codes and compact ranges), and a SHA-256 of all that. Read by
 // mmap; every block's checksum and structure is verified on open.
 #pragma once
 
