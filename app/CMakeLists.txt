@@ -4,7 +4,8 @@ file(GLOB HELIO_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 helio_add_library(app SOURCES ${HELIO_APP_SOURCES})
 helio_link_layer(app PUBLIC helio::server)
 # Cairo draws every plot (src/plot.cpp, SVG and PNG surfaces).
-helio_link_layer(app PRIVATE helio_octomap nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+# PROJ: WGS84 <-> a city's CRS (src/city_environment.cpp).
+helio_link_layer(app PRIVATE helio_octomap nlohmann_json::nlohmann_json PkgConfig::CAIRO PROJ::proj)
 
 file(GLOB HELIO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(helio ${HELIO_CLI_SOURCES})

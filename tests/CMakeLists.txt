@@ -34,7 +34,7 @@ helio_add_test_suite(shadow CGAL::CGAL nlohmann_json::nlohmann_json assimp::assi
 helio_add_test_suite(planning nlohmann_json::nlohmann_json)
 helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
 helio_add_test_suite(server helio_asio nlohmann_json::nlohmann_json)
-helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT)
+helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT helio_asio)
 
 # Layering (tests/layering.cmake): no file includes a header of a higher layer, planning
 # reaches neither importers.hpp nor atlas.hpp. The two fixtures check that it can fail.

@@ -1,12 +1,17 @@
 // `helio query`: one protocol request, against a bundle in-process or a running server.
 #include "command_registry.hpp"
 
+#include "helio/app/city_environment.hpp"
 #include "helio/app/world.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/json_reader.hpp"
 #include "helio/server/client.hpp"
 #include "helio/server/methods.hpp"
 #include "helio/server/protocol.hpp"
+#include "helio/shadow/city_atlas.hpp"
+#include "helio/shadow/exact_shadow.hpp"
+#include "helio/shadow/sun.hpp"
 #include "helio/shadow/time.hpp"
 
 #include <nlohmann/json.hpp>
@@ -29,6 +34,9 @@ struct QueryOptions {
   std::string connect;
   std::string token_file;
   std::string time;
+  std::string frame;
+  std::size_t max_open_tiles = helio::app::CityEnvironmentOptions{}.max_open_tiles;
+  bool exact = false;
   bool json = false;
 };
 
@@ -131,6 +139,75 @@ void print_plain(const json& j, const std::string& prefix) {
   }
 }
 
+/// One request through an in-process Dispatcher; the reply's result (errors thrown).
+json dispatch(const helio::shadow::Environment& env, const helio::server::BundleInfo& info,
+              const helio::server::CityServices& services, const std::string& method,
+              const json& params) {
+  using namespace helio::server;
+  // In-process, one request and nobody else to serve: no per-request time limit.
+  Limits limits;
+  limits.max_request_time_s = std::numeric_limits<double>::infinity();
+  const Dispatcher dispatcher(env, info, limits, {}, services);
+  Dispatcher::Session session;
+  const json request = {{"id", 1}, {"method", method}, {"params", params}};
+  const json reply = json::parse(dispatcher.handle(request.dump(), session).reply);
+  if (reply.contains("error")) {
+    const std::string message = reply["error"]["message"].get<std::string>();
+    throw RemoteError(reply["error"]["code"].get<int>(),
+                      message.rfind(method + ":", 0) == 0 ? message : method + ": " + message);
+  }
+  return reply["result"];
+}
+
+/// `sunlit --exact` on a city: per point, the sun from ERFA at the owning tile's origin (not
+/// an atlas slot) and ExactShadow over the meshes that can shade that tile then
+/// (shadow::gather_halo_mesh, the atlas's own halo), at the point in the tile's frame. Points in
+/// no tile are not sunlit.
+json exact_city_sunlit(const helio::app::CityEnvironment& city, const json& params) {
+  namespace sh = helio::shadow;
+  const sh::UtcTime t = sh::parse_iso8601(params.at("time").get<std::string>());
+  const bool one = params.contains("point");
+  const json pts = one ? json::array({params["point"]}) : params.at("points");
+  const bool wgs84 = params.value("frame", "crs") == "wgs84";
+  json out = json::array();
+  for (const json& p : pts) {
+    Eigen::Vector3d x(p.at(0).get<double>(), p.at(1).get<double>(), p.at(2).get<double>());
+    if (wgs84) x = city.from_wgs84(x);
+    const auto tile = city.tile_at(x.x(), x.y());
+    if (!tile) {
+      out.push_back(false);
+      continue;
+    }
+    const auto& info = city.manifest().tiles[*tile];
+    const sh::SunPosition sun =
+        sh::sun_position(info.origin.lat_deg, info.origin.lon_deg, info.origin.h_m, t);
+    if (!sun.above_horizon()) {
+      out.push_back(false);
+      continue;
+    }
+    const auto mesh = sh::gather_halo_mesh(city.city_dir(), city.manifest(), info.id,
+                                           sun.direction_enu, sh::TileAtlasOptions{}.halo_cap_m);
+    const sh::ExactShadow exact(mesh);
+    out.push_back(exact.sunlit(city.to_tile_frame(*tile, x), sun.direction_enu));
+  }
+  return json{{"sunlit", one ? out[0] : out}};
+}
+
+/// `helio query CITY ...` in-process.
+json query_city(const QueryOptions& o, const std::string& dir, const std::string& method,
+                const json& params) {
+  helio::app::CityEnvironmentOptions co;
+  co.max_open_tiles = o.max_open_tiles;
+  const helio::app::CityEnvironment city(dir, o.atlas, co);
+  if (o.exact) {
+    if (method != "sunlit") throw helio::RangeError("query --exact: only for sunlit");
+    return exact_city_sunlit(city, params);
+  }
+  helio::server::CityServices services;
+  services.from_wgs84 = [&city](const Eigen::Vector3d& g) { return city.from_wgs84(g); };
+  return dispatch(city, city.info(), services, method, params);
+}
+
 int run_query(const QueryOptions& o) {
   using namespace helio::server;
   std::vector<std::string> a = o.args;
@@ -145,7 +222,8 @@ int run_query(const QueryOptions& o) {
   }
   const std::string method = a.front();
   a.erase(a.begin());
-  const json params = build_params(method, a, o.time);
+  json params = build_params(method, a, o.time);
+  if (!o.frame.empty()) params["frame"] = o.frame;
 
   json result;
   if (!o.connect.empty()) {
@@ -159,23 +237,16 @@ int run_query(const QueryOptions& o) {
     RemoteEnvironment remote(o.connect, token);
     result = method == "hello" ? remote.server_hello() : remote.call(method, params);
   } else {
-    helio::app::WorldSource source;
-    source.bundle = bundle;
-    source.atlas = o.atlas;
-    const helio::app::World city = helio::app::open_world(source);
-    // In-process, one request and nobody else to serve: no per-request time limit.
-    Limits limits;
-    limits.max_request_time_s = std::numeric_limits<double>::infinity();
-    const Dispatcher dispatcher(*city.env, city.info, limits, {}, city.services());
-    Dispatcher::Session session;
-    const json request = {{"id", 1}, {"method", method}, {"params", params}};
-    const json reply = json::parse(dispatcher.handle(request.dump(), session).reply);
-    if (reply.contains("error")) {
-      const std::string message = reply["error"]["message"].get<std::string>();
-      throw RemoteError(reply["error"]["code"].get<int>(),
-                        message.rfind(method + ":", 0) == 0 ? message : method + ": " + message);
+    if (helio::mapping::is_city(bundle)) {
+      result = query_city(o, bundle, method, params);
+    } else {
+      helio::app::WorldSource source;
+      source.bundle = bundle;
+      source.atlas = o.atlas;
+      if (o.exact) source.shadow_mode = helio::shadow::ShadowMode::exact;
+      const helio::app::World world = helio::app::open_world(source);
+      result = dispatch(*world.env, world.info, world.services(), method, params);
     }
-    result = reply["result"];
   }
   if (o.json)
     std::cout << result.dump() << "\n";
@@ -188,12 +259,23 @@ const helio::cli::RegisterCommand kRegisterQuery{[](CLI::App& app) -> std::funct
   auto o = std::make_shared<QueryOptions>();
   auto* sub = app.add_subcommand(
       "query",
-      "One environment query, in-process over a bundle or against a running server: "
-      "helio query (BUNDLE | --connect ADDR) METHOD ARGS...");
+      "One environment query, in-process over a bundle or a city or against a running "
+      "server: helio query (BUNDLE | CITY | --connect ADDR) METHOD ARGS...");
   sub->add_option("args", o->args,
                   "[BUNDLE] METHOD ARGS...: " + methods_usage() + "; local ENU metres, degrees")
       ->required();
-  sub->add_option("--atlas", o->atlas, "Shadow atlas of the bundle (in-process mode)");
+  sub->add_option("--atlas", o->atlas,
+                  "Shadow atlas of the bundle, or the ATLASDIR of a city (in-process mode)");
+  sub->add_option("--frame", o->frame,
+                  "Positions given as \"crs\" (a city's easting, northing, height; a bundle's "
+                  "local metres; the default) or \"wgs84\" (latitude, longitude, ellipsoidal "
+                  "height)")
+      ->check(CLI::IsMember({"crs", "wgs84"}));
+  sub->add_option("--max-open-tiles", o->max_open_tiles, "A city: most tiles open at once")
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--exact", o->exact,
+                "sunlit at the true sun position with exact ray tests (a city: over the "
+                "buildings of every tile that can shade the point's tile)");
   sub->add_option("--connect", o->connect, "Server address HOST:PORT or unix:PATH");
   sub->add_option("--token-file", o->token_file, "File with the server's token (--connect)");
   sub->add_option("--time", o->time,

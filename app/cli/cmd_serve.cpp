@@ -1,7 +1,9 @@
 // `helio serve`: the environment server over a city bundle (docs/protocol.md).
 #include "command_registry.hpp"
 
+#include "helio/app/city_environment.hpp"
 #include "helio/app/world.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/server/server.hpp"
 
@@ -10,6 +12,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -29,6 +32,7 @@ struct ServeOptions {
   double clearance_max_m = helio::app::WorldUse{}.max_clearance_m;  // 20 m
   bool exact = false;
   bool no_warm = false;
+  std::size_t max_open_tiles = helio::app::CityEnvironmentOptions{}.max_open_tiles;
 };
 
 /// "HOST:PORT" or "[V6]:PORT".
@@ -73,45 +77,66 @@ int run_serve(const ServeOptions& o) {
   so.workers = o.workers;
   so.drain_timeout_s = o.drain_timeout_s;
   if (!o.token_file.empty()) so.token = read_token(o.token_file);
-  helio::app::WorldSource source;
-  source.bundle = o.bundle;
-  source.atlas = o.atlas;
-  if (o.exact) source.shadow_mode = helio::shadow::ShadowMode::exact;
+  // The environment outlives the server (declared first, destroyed last).
+  std::optional<helio::app::World> world;
+  std::unique_ptr<helio::app::CityEnvironment> city_env;
+  std::unique_ptr<Server> server;
   helio::app::WorldUse use;
   use.max_clearance_m = o.clearance_max_m;
-  std::cerr << "helio serve: loading " << o.bundle << "\n";
-  const helio::app::World city = helio::app::open_world(source, use);
-  Server server(*city.env, so, city.info, city.services());
+  if (helio::mapping::is_city(o.bundle)) {
+    // A city of tiles: tiles open on first use, at most --max-open-tiles at once.
+    helio::app::CityEnvironmentOptions co;
+    co.max_open_tiles = o.max_open_tiles;
+    co.use = use;
+    if (o.exact) co.shadow_mode = helio::shadow::ShadowMode::exact;
+    std::cerr << "helio serve: city " << o.bundle << "\n";
+    city_env = std::make_unique<helio::app::CityEnvironment>(o.bundle, o.atlas, co);
+    CityServices services;
+    services.from_wgs84 = [c = city_env.get()](const Eigen::Vector3d& g) {
+      return c->from_wgs84(g);
+    };
+    // A tile's clearance map is built on its first clearance query: always on a worker.
+    services.clearance_ready = [] { return false; };
+    server = std::make_unique<Server>(*city_env, so, city_env->info(), services);
+  } else {
+    helio::app::WorldSource source;
+    source.bundle = o.bundle;
+    source.atlas = o.atlas;
+    if (o.exact) source.shadow_mode = helio::shadow::ShadowMode::exact;
+    std::cerr << "helio serve: loading " << o.bundle << "\n";
+    world.emplace(helio::app::open_world(source, use));
+    server = std::make_unique<Server>(*world->env, so, world->info, world->services());
+  }
   std::vector<std::string> listen = o.listen;
   if (listen.empty() && o.socket.empty()) listen.push_back("127.0.0.1:7531");
   for (const auto& l : listen) {
     const auto [host, port] = split_host_port(l);
-    const std::uint16_t bound = server.listen_tcp(host, port);
+    const std::uint16_t bound = server->listen_tcp(host, port);
     std::cout << "listening tcp " << host << ":" << bound << std::endl;
   }
   if (!o.socket.empty()) {
-    server.listen_unix(o.socket);
+    server->listen_unix(o.socket);
     std::cout << "listening unix " << o.socket << std::endl;
   }
-  server.stop_on_signals();
-  server.start();
+  server->stop_on_signals();
+  server->start();
   // The clearance map (a distance transform of the whole bundle, ~30 s for the Berlin tile
   // at 1 m) is built on first use; build it now, off the I/O threads, so that the first
   // clearance request does not wait that long. Queries meanwhile are answered; clearance
   // ones wait for it (std::call_once in LocalEnvironment).
   std::thread warm;
   std::atomic<bool> warm_done{false};
-  if (!o.no_warm)
-    warm = std::thread([&city, &warm_done] {
+  if (!o.no_warm && world)
+    warm = std::thread([&world, &warm_done] {
       try {
-        (void)city.env->clearance(city.env->bounds().center());
+        (void)world->env->clearance(world->env->bounds().center());
         std::cerr << "helio serve: clearance map ready\n";
       } catch (const std::exception& e) {
         std::cerr << "helio serve: clearance map failed: " << e.what() << "\n";
       }
       warm_done = true;
     });
-  const bool workers_done = server.wait();
+  const bool workers_done = server->wait();
   if (!workers_done || (warm.joinable() && !warm_done)) {
     // A slow request inside one long exact Boolean step (which cannot be interrupted), or
     // the clearance map still building: nothing is written by the server, so end the
@@ -130,10 +155,15 @@ const helio::cli::RegisterCommand kRegisterServe{[](CLI::App& app) -> std::funct
       "serve",
       "Serve a city bundle's environment (occupancy, clearance, sun, shadows, power) "
       "over TCP or a Unix socket, newline-delimited JSON-RPC (docs/protocol.md)");
-  sub->add_option("bundle", o->bundle, "City bundle directory (from helio import)")->required();
+  sub->add_option("bundle", o->bundle,
+                  "City bundle directory, or a city of tiles (from helio import --tile-size)")
+      ->required();
   sub->add_option("--atlas", o->atlas,
-                  "Shadow atlas of the bundle (from helio atlas); without "
-                  "it, sunlit uses exact ray tests");
+                  "Shadow atlas of the bundle, or the ATLASDIR of a city (from helio atlas); "
+                  "without it, sunlit uses exact ray tests");
+  sub->add_option("--max-open-tiles", o->max_open_tiles,
+                  "A city: most tiles open at once (default 8); the least recently used closes")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--listen", o->listen,
                   "TCP address HOST:PORT to listen on, repeatable (default 127.0.0.1:7531 when "
                   "no --socket; port 0 picks one). Non-loopback needs --token-file");

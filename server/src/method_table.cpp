@@ -56,7 +56,12 @@ void handle_info(CallContext& c) {
         {"origin",
          {{"lat_deg", b->origin_lat_deg}, {"lon_deg", b->origin_lon_deg}, {"h_m", b->origin_h_m}}},
         {"resolution_m", b->resolution_m},
-        {"atlas", b->atlas.empty() ? json(nullptr) : json(b->atlas)}};
+        {"atlas", b->atlas.empty() ? json(nullptr) : json(b->atlas)},
+        {"kind", b->kind}};
+    if (b->kind == "city") {
+      bundle["tiles"] = b->tiles;
+      bundle["tile_size_m"] = b->tile_size_m;
+    }
   }
   c.result = {{"protocol", kProtocolVersion},
               {"server", "helio"},

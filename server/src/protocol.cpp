@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <limits>
@@ -33,6 +34,9 @@ namespace {
 
 using detail::RequestError;
 using nlohmann::json;
+
+constexpr double kMaxLatitudeDeg = 90.0;
+constexpr double kMaxLongitudeDeg = 180.0;
 
 /// Deepest nesting of arrays/objects in `text`, outside strings. nlohmann's parser recurses,
 /// so a line of a million '[' must be refused before it is parsed.
@@ -106,6 +110,58 @@ void parse_envelope(std::string_view line, const Limits& limits, Envelope& e) {
     if (!req["params"].is_object())
       throw RequestError{error_code::kInvalidParams, "params must be an object"};
     e.params = std::move(req["params"]);
+  }
+}
+
+/// One position [lat_deg, lon_deg, h_m] of a "wgs84" request, replaced by the environment's
+/// coordinates of it.
+void convert_wgs84(json& p, const std::string& where, const CityServices& services) {
+  const bool shape = p.is_array() && p.size() == 3 &&
+                     std::all_of(p.begin(), p.end(), [](const json& x) { return x.is_number(); });
+  if (!shape) detail::invalid(where + ": expected [lat_deg, lon_deg, h_m] (frame wgs84)");
+  const Eigen::Vector3d g(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+  if (!g.allFinite() || std::abs(g.x()) > kMaxLatitudeDeg || std::abs(g.y()) > kMaxLongitudeDeg)
+    detail::invalid(where + ": latitude must be within +-90 and longitude within +-180 degrees");
+  const Eigen::Vector3d c = services.from_wgs84(g);
+  p = json::array({c.x(), c.y(), c.z()});
+}
+
+/// The request's "frame" (docs/protocol.md): absent or "crs": positions are the environment's
+/// own coordinates (a city's CRS, a bundle's local frame); "wgs84": every position parameter
+/// of `method` is [lat_deg, lon_deg, h_m] and is converted before validation. The key is
+/// removed, so the validators see positions only.
+void apply_frame(const MethodSpec& method, json& params, const CityServices& services) {
+  const auto f = params.find("frame");
+  if (f == params.end()) return;
+  if (!f->is_string() || (*f != "crs" && *f != "wgs84"))
+    detail::invalid("params.frame: expected \"crs\" or \"wgs84\"");
+  const bool wgs84 = *f == "wgs84";
+  params.erase(f);
+  if (!wgs84) return;
+  if (!services.from_wgs84)
+    detail::invalid("params.frame: this server has no WGS84 conversion (no georeferenced map)");
+  for (const ParamSpec& spec : method.params) {
+    const auto v = params.find(std::string(spec.key));
+    if (v == params.end()) continue;
+    const std::string where = "params." + std::string(spec.key);
+    auto each = [&](auto&& fn) {
+      if (!v->is_array()) detail::invalid(where + ": expected an array");
+      for (std::size_t i = 0; i < v->size(); ++i)
+        fn((*v)[i], where + "[" + std::to_string(i) + "]");
+    };
+    auto position = [&](json& pose, const std::string& w) {
+      if (!pose.is_object() || !pose.contains("position"))
+        detail::invalid(w + ".position: missing");
+      convert_wgs84(pose["position"], w + ".position", services);
+    };
+    if (spec.kind == ParamKind::point)
+      convert_wgs84(*v, where, services);
+    else if (spec.kind == ParamKind::points)
+      each([&](json& p, const std::string& w) { convert_wgs84(p, w, services); });
+    else if (spec.kind == ParamKind::pose)
+      position(*v, where);
+    else if (spec.kind == ParamKind::poses)
+      each(position);
   }
 }
 
@@ -273,6 +329,7 @@ Dispatcher::Prepared Dispatcher::prepare_general(std::string_view line, Session&
     call->id = e.id;
     call->method = e.method;
     call->spec = spec;
+    apply_frame(*spec, e.params, services_);
     call->args = detail::validate_params(*spec, e.params, limits_);
     if (detail::runs_on_worker(*spec, call->args, services_)) return {{}, std::move(call)};
     return {compute(*call, token_.empty() || session.authenticated, RequestBudget{}), nullptr};

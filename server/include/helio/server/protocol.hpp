@@ -46,11 +46,14 @@ inline constexpr int kBusy = -32004;
 struct BundleInfo {
   std::string bundle_id;
   std::string crs;
-  double origin_lat_deg = 0;  ///< Bundle origin, degrees north.
-  double origin_lon_deg = 0;  ///< Bundle origin, degrees east.
-  double origin_h_m = 0;      ///< Bundle origin, metres above the WGS84 ellipsoid.
-  double resolution_m = 0;    ///< Occupancy voxel edge, metres.
-  std::string atlas;          ///< Atlas file name, empty when none.
+  double origin_lat_deg = 0;    ///< Bundle origin, degrees north.
+  double origin_lon_deg = 0;    ///< Bundle origin, degrees east.
+  double origin_h_m = 0;        ///< Bundle origin, metres above the WGS84 ellipsoid.
+  double resolution_m = 0;      ///< Occupancy voxel edge, metres.
+  std::string atlas;            ///< Atlas file name, empty when none.
+  std::string kind = "bundle";  ///< "bundle", or "city" (a city of tiles, docs/world.md).
+  std::size_t tiles = 0;        ///< A city's tiles.
+  double tile_size_m = 0;       ///< A city's tile size, metres.
 };
 
 /// Resource limits. Defaults are the documented ones (docs/protocol.md).
@@ -110,6 +113,10 @@ struct CityServices {
   /// city): such requests then run on a worker, not on an I/O thread. Empty: always ready.
   /// app sets it from LocalEnvironment::clearance_ready.
   std::function<bool()> clearance_ready = {};
+  /// Converts (latitude deg, longitude deg, ellipsoidal height m) to the environment's
+  /// coordinates, for requests with "frame": "wgs84" (docs/protocol.md). Empty: such
+  /// requests are refused. Must be thread-safe.
+  std::function<Eigen::Vector3d(const Eigen::Vector3d&)> from_wgs84 = {};
 };
 
 /// Compares two strings in time that depends only on their lengths (for tokens).

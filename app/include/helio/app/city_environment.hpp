@@ -1,0 +1,168 @@
+// A shadow::Environment over a whole city of tiles (mapping/city.hpp) and its city atlas
+// (shadow/city_atlas.hpp): what `helio serve CITY --atlas ATLASDIR` and `helio query CITY`
+// answer (docs/world.md, "A city").
+//
+// Coordinates are the city's projected CRS: easting, northing (metres) and the sources' height
+// (metres, the height the import carried through, which PROJ's topocentric frames take as the
+// height above the WGS 84 ellipsoid). Each point goes to the tile whose half-open square holds
+// (easting, northing), is converted into that tile's topocentric frame, and is answered by the
+// tile's shadow::LocalEnvironment (built by app::environment_options, the policy of
+// open_world). Points in no tile: unknown, clearance 0, not sunlit, no power.
+//
+// The conversion CRS -> tile frame is a per-tile polynomial fitted to PROJ when the tile opens
+// (quadratic in easting and northing, linear in height and in height times easting and
+// northing: the frame's curvature and the tilt of the vertical across the tile); the fit is
+// checked against PROJ on a second grid at open and refused beyond kMaxConversionErrorM.
+//
+// Tiles open lazily (bundle loaded, atlas units memory-mapped) and at most max_open_tiles are
+// alive at once: opening another closes the least recently used; a tile in use by a query stays
+// alive until that query ends, and a query that finds every open tile in use waits for one.
+// A tile whose bundle or atlas unit is refused (a corrupt unit fails its SHA-256) stays refused:
+// queries at its points throw InputError naming the tile; the other tiles keep answering.
+#pragma once
+
+#include "helio/app/world.hpp"
+#include "helio/mapping/city.hpp"
+#include "helio/shadow/city_atlas.hpp"
+#include "helio/shadow/environment.hpp"
+#include "helio/shadow/shadow_mode.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <condition_variable>
+#include <cstddef>
+#include <filesystem>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace helio::app {
+
+/// Largest difference between the fitted CRS -> tile conversion and PROJ's, metres.
+inline constexpr double kMaxConversionErrorM = 1e-3;
+/// Heights (relative to a tile's origin) over which the conversion is fitted and checked, m.
+inline constexpr double kConversionMinHeightM = -100.0;
+inline constexpr double kConversionMaxHeightM = 1000.0;
+/// How far beyond its square a tile's conversion is fitted and checked, metres.
+inline constexpr double kConversionBorderM = 2.0;
+
+struct CityEnvironmentOptions {
+  std::size_t max_open_tiles = 8;  ///< Tiles alive at once, >= 1.
+  WorldUse use;                    ///< Solar model, clearance cap, fixed sun (tile ENU).
+  shadow::ShadowMode shadow_mode = shadow::ShadowMode::atlas;
+};
+
+/// The CRS -> tile-frame conversion of one tile (see above).
+class TileConversion {
+ public:
+  /// Fits the conversion of tile `tile` of a city in `crs` to PROJ (mapping::Georeference, the
+  /// conversion the import used) and checks it; throws CrsError beyond
+  /// kMaxConversionErrorM or when PROJ cannot convert.
+  TileConversion(const std::string& crs, const mapping::CityTile& tile);
+  /// (easting, northing, height) -> tile frame metres.
+  Eigen::Vector3d to_tile(const Eigen::Vector3d& crs) const {
+    const double u = crs.x() - centre_.x(), v = crs.y() - centre_.y(), h = crs.z() - h0_;
+    Eigen::Matrix<double, 9, 1> b;
+    b << 1.0, u, v, u * u, u * v, v * v, h, h * u, h * v;
+    return coeff_.transpose() * b;
+  }
+  /// Largest difference from PROJ found by the check at construction, metres.
+  double checked_error_m() const { return checked_error_m_; }
+
+ private:
+  Eigen::Vector2d centre_;
+  double h0_ = 0;
+  Eigen::Matrix<double, 9, 3> coeff_;
+  double checked_error_m_ = 0;
+};
+
+class CityEnvironment final : public shadow::Environment {
+ public:
+  /// Reads CITY/city.json and, when atlas_dir is not empty, ATLASDIR/atlas.json (whose city
+  /// digest must be the SHA-256 of this city.json, and whose CRS and tile size must match).
+  /// Throws InputError naming the file at fault, RangeError for max_open_tiles 0.
+  CityEnvironment(std::filesystem::path city_dir, std::filesystem::path atlas_dir,
+                  CityEnvironmentOptions options = {});
+  ~CityEnvironment() override;
+  CityEnvironment(const CityEnvironment&) = delete;
+  CityEnvironment& operator=(const CityEnvironment&) = delete;
+
+  /// x, y: the bounding box of the tiles' squares (CRS metres); z: from the lowest tile origin
+  /// (the city's ground) to the highest roof plus the default air above (VoxelizeOptions).
+  Eigen::AlignedBox3d bounds() const override;
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override;
+  double clearance(const Eigen::Vector3d& p) const override;
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override;
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override;
+  /// The sun at the origin of the reference tile (the tile nearest the bounds' centre),
+  /// direction in that tile's frame. Per-point answers use each tile's own sun.
+  shadow::SunPosition sun(shadow::UtcTime t) const override;
+
+  std::vector<shadow::Occupancy> occupancy_batch(
+      const std::vector<Eigen::Vector3d>& points) const override;
+  std::vector<double> clearance_batch(const std::vector<Eigen::Vector3d>& points) const override;
+  std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
+                                 shadow::UtcTime t) const override;
+  std::vector<double> solar_power_batch(const std::vector<shadow::Pose>& poses,
+                                        shadow::UtcTime t) const override;
+
+  const mapping::CityManifest& manifest() const { return city_; }
+  const std::filesystem::path& city_dir() const { return city_dir_; }
+  /// Index into manifest().tiles of the tile whose square holds (x, y), if any.
+  std::optional<std::size_t> tile_at(double x, double y) const;
+  /// The tile's conversion (opens the tile; throws InputError if the tile is refused).
+  Eigen::Vector3d to_tile_frame(std::size_t tile, const Eigen::Vector3d& crs) const;
+  /// The tile's LocalEnvironment whose atlas unit answers time t (opens the tile), kept alive
+  /// by the returned pointer.
+  std::shared_ptr<const shadow::LocalEnvironment> tile_environment(std::size_t tile,
+                                                                   shadow::UtcTime t) const;
+
+  /// (latitude deg, longitude deg, ellipsoidal height m) -> (easting, northing, height) of the
+  /// city's CRS, through PROJ (EPSG:4326 -> the CRS's horizontal part; height carried through,
+  /// as the import does). Thread-safe (one PROJ object behind a mutex). Throws CrsError when
+  /// PROJ cannot convert the point.
+  Eigen::Vector3d from_wgs84(const Eigen::Vector3d& lat_lon_h) const;
+  /// The inverse: city CRS -> (latitude, longitude, height).
+  Eigen::Vector3d to_wgs84(const Eigen::Vector3d& crs) const;
+
+  /// What the server's info method answers (kind "city", CRS, tiles, bounds).
+  server::BundleInfo info() const;
+
+  /// Tiles alive now, the most alive at once so far, and tile opens so far (for tests).
+  std::size_t open_tiles() const;
+  std::size_t peak_open_tiles() const;
+  std::size_t tile_opens() const;
+
+ private:
+  struct OpenTile;
+  struct Slot;
+  struct Proj;
+  std::shared_ptr<const OpenTile> acquire(std::size_t tile) const;
+  std::shared_ptr<const OpenTile> load(std::size_t tile) const;
+  /// Calls f(tile, indices) once per tile the positions fall in (indices into positions, in
+  /// order); positions in no tile go to f with tile == npos.
+  template <class F>
+  void for_each_tile(const std::vector<Eigen::Vector3d>& positions, F&& f) const;
+
+  std::filesystem::path city_dir_, atlas_dir_;
+  CityEnvironmentOptions options_;
+  mapping::CityManifest city_;
+  std::optional<shadow::CityAtlasManifest> atlas_;
+  std::vector<std::vector<std::size_t>> units_of_tile_;  // indices into atlas_->units
+  std::vector<std::pair<long long, std::size_t>> grid_;  // (cell key, tile), sorted by key
+  Eigen::AlignedBox3d bounds_;
+  std::size_t reference_tile_ = 0;
+  std::unique_ptr<Proj> proj_;
+
+  mutable std::mutex mutex_;
+  mutable std::condition_variable released_;
+  mutable std::vector<std::unique_ptr<Slot>> slots_;
+  mutable std::list<std::size_t> lru_;  // front: most recently used, tiles held by the cache
+  mutable std::size_t live_ = 0, opening_ = 0, peak_ = 0, opens_ = 0;
+};
+
+}  // namespace helio::app

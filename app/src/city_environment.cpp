@@ -1,0 +1,514 @@
+// CityEnvironment: routing CRS points to tiles, the fitted CRS -> tile conversion, and the
+// bounded, least-recently-used set of open tiles (city_environment.hpp, docs/world.md).
+#include "helio/app/city_environment.hpp"
+
+#include "helio/mapping/errors.hpp"
+#include "helio/mapping/files.hpp"
+#include "helio/mapping/georeference.hpp"
+#include "helio/mapping/occupancy.hpp"
+#include "helio/shadow/atlas.hpp"
+#include "helio/shadow/local_environment.hpp"
+
+#include <proj.h>
+#include <Eigen/QR>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+#include <utility>
+
+namespace helio::app {
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Samples per axis of the fit's grid and of the check's (offset) grid over a tile.
+constexpr int kFitSamples = 7;
+constexpr int kCheckSamples = 6;
+constexpr double kFitHeightsRel[] = {kConversionMinHeightM, 0.0, 300.0, kConversionMaxHeightM};
+constexpr double kCheckHeightsRel[] = {-50.0, 40.0, 700.0};
+constexpr std::size_t kNoTile = std::numeric_limits<std::size_t>::max();
+
+Eigen::Matrix<double, 9, 1> basis(double u, double v, double h) {
+  Eigen::Matrix<double, 9, 1> b;
+  b << 1.0, u, v, u * u, u * v, v * v, h, h * u, h * v;
+  return b;
+}
+
+long long cell_key(long long i, long long j) { return (i << 32) ^ (j & 0xffffffffLL); }
+
+}  // namespace
+
+TileConversion::TileConversion(const std::string& crs, const mapping::CityTile& tile)
+    : centre_(tile.bounds.center()), h0_(tile.origin.h_m) {
+  const mapping::Georeference proj(crs, tile.origin);
+  const Eigen::Vector2d lo = tile.bounds.min().array() - kConversionBorderM;
+  const Eigen::Vector2d size = tile.bounds.sizes().array() + 2 * kConversionBorderM;
+  auto sample = [&](int n, int i, bool offset) {
+    const double f = offset ? (i + 0.5) / n : static_cast<double>(i) / (n - 1);
+    return f;
+  };
+  constexpr int kRows = kFitSamples * kFitSamples * 4;
+  Eigen::Matrix<double, kRows, 9> a;
+  Eigen::Matrix<double, kRows, 3> y;
+  int row = 0;
+  for (int i = 0; i < kFitSamples; ++i)
+    for (int j = 0; j < kFitSamples; ++j)
+      for (const double h : kFitHeightsRel) {
+        const Eigen::Vector3d p(lo.x() + sample(kFitSamples, i, false) * size.x(),
+                                lo.y() + sample(kFitSamples, j, false) * size.y(), h0_ + h);
+        a.row(row) = basis(p.x() - centre_.x(), p.y() - centre_.y(), h).transpose();
+        y.row(row) = proj.to_local(p).transpose();
+        ++row;
+      }
+  coeff_ = a.colPivHouseholderQr().solve(y);
+  for (int i = 0; i < kCheckSamples; ++i)
+    for (int j = 0; j < kCheckSamples; ++j)
+      for (const double h : kCheckHeightsRel) {
+        const Eigen::Vector3d p(lo.x() + sample(kCheckSamples, i, true) * size.x(),
+                                lo.y() + sample(kCheckSamples, j, true) * size.y(), h0_ + h);
+        checked_error_m_ = std::max(checked_error_m_, (to_tile(p) - proj.to_local(p)).norm());
+      }
+  if (!(checked_error_m_ <= kMaxConversionErrorM))
+    throw CrsError("tile " + tile.id + ": CRS -> tile conversion is " +
+                   std::to_string(checked_error_m_) + " m from PROJ's (limit 0.001 m)");
+}
+
+/// One atlas unit's LocalEnvironment and the times it answers: its first slot - step/2 to its
+/// last slot + step/2 (the atlas's own time rule).
+struct TileUnit {
+  double t0 = 0, t1 = 0;  // unix seconds
+  std::shared_ptr<const shadow::LocalEnvironment> env;
+};
+
+struct CityEnvironment::OpenTile {
+  std::shared_ptr<const mapping::CityBundle> bundle;
+  std::shared_ptr<const TileConversion> conversion;
+  std::shared_ptr<const shadow::LocalEnvironment> base;  // occupancy, clearance, other times
+  std::vector<TileUnit> units;
+
+  const shadow::LocalEnvironment& at(shadow::UtcTime t) const {
+    for (const TileUnit& u : units)
+      if (t.unix_s >= u.t0 && t.unix_s <= u.t1) return *u.env;
+    return *base;
+  }
+};
+
+struct CityEnvironment::Slot {
+  bool opening = false;
+  bool cached = false;  // in lru_
+  std::list<std::size_t>::iterator lru_pos;
+  std::weak_ptr<const OpenTile> live;
+  std::shared_ptr<const OpenTile> held;              // the cache's reference while cached
+  std::string error;                                 // non-empty: refused
+  std::shared_ptr<const TileConversion> conversion;  // fitted on first open, kept (PROJ is slow)
+};
+
+/// EPSG:4326 (latitude, longitude) <-> the city CRS's horizontal part, heights carried through.
+struct CityEnvironment::Proj {
+  PJ_CONTEXT* ctx = nullptr;
+  PJ* geo_to_crs = nullptr;
+  std::mutex mutex;
+
+  explicit Proj(const std::string& crs) {
+    ctx = proj_context_create();
+    proj_context_set_enable_network(ctx, 0);
+    proj_log_level(ctx, PJ_LOG_NONE);
+    PJ* target = proj_create(ctx, crs.c_str());
+    if (target && proj_get_type(target) == PJ_TYPE_COMPOUND_CRS) {
+      PJ* horizontal = proj_crs_get_sub_crs(ctx, target, 0);
+      proj_destroy(target);
+      target = horizontal;
+    }
+    PJ* wgs84 = proj_create(ctx, "EPSG:4326");
+    if (target && wgs84)
+      geo_to_crs = proj_create_crs_to_crs_from_pj(ctx, wgs84, target, nullptr, nullptr);
+    if (target) proj_destroy(target);
+    if (wgs84) proj_destroy(wgs84);
+    if (!geo_to_crs) {
+      proj_context_destroy(ctx);
+      throw CrsError("city CRS '" + crs + "': PROJ has no conversion from WGS 84");
+    }
+  }
+  ~Proj() {
+    proj_destroy(geo_to_crs);
+    proj_context_destroy(ctx);
+  }
+  Eigen::Vector3d convert(const Eigen::Vector3d& p, PJ_DIRECTION direction) {
+    std::lock_guard lock(mutex);
+    const PJ_COORD r = proj_trans(geo_to_crs, direction, proj_coord(p.x(), p.y(), 0, 0));
+    if (!std::isfinite(r.v[0]) || !std::isfinite(r.v[1])) {
+      std::ostringstream os;
+      os.precision(12);
+      os << "(" << p.x() << ", " << p.y()
+         << ") cannot be converted between WGS 84 and the city CRS";
+      throw CrsError(os.str());
+    }
+    return {r.v[0], r.v[1], p.z()};
+  }
+};
+
+Eigen::Vector3d CityEnvironment::from_wgs84(const Eigen::Vector3d& lat_lon_h) const {
+  return proj_->convert(lat_lon_h, PJ_FWD);
+}
+
+Eigen::Vector3d CityEnvironment::to_wgs84(const Eigen::Vector3d& crs) const {
+  return proj_->convert(crs, PJ_INV);
+}
+
+CityEnvironment::CityEnvironment(fs::path city_dir, fs::path atlas_dir,
+                                 CityEnvironmentOptions options)
+    : city_dir_(std::move(city_dir)), atlas_dir_(std::move(atlas_dir)), options_(options) {
+  if (options_.max_open_tiles == 0) throw RangeError("city: max_open_tiles must be at least 1");
+  city_ = mapping::load_city_manifest(city_dir_);
+  if (city_.tiles.empty()) throw InputError(city_dir_.string() + ": city has no tiles");
+  units_of_tile_.resize(city_.tiles.size());
+  for (std::size_t i = 0; i < city_.tiles.size(); ++i) {
+    const auto& b = city_.tiles[i].bounds;
+    const long long gi = std::llround((b.min().x() - city_.grid_origin.x()) / city_.tile_size_m);
+    const long long gj = std::llround((b.min().y() - city_.grid_origin.y()) / city_.tile_size_m);
+    grid_.emplace_back(cell_key(gi, gj), i);
+  }
+  std::sort(grid_.begin(), grid_.end());
+  if (!atlas_dir_.empty()) {
+    atlas_ = shadow::load_city_atlas_manifest(atlas_dir_);
+    const std::string digest = helio::sha256_file(city_dir_ / mapping::kCityManifestFile);
+    if (atlas_->city_digest != digest)
+      throw InputError(atlas_dir_.string() + ": atlas was built from another city (city_digest " +
+                       atlas_->city_digest + ", " + city_dir_.string() + "/city.json has " +
+                       digest + ")");
+    if (atlas_->crs != city_.crs || atlas_->tile_size_m != city_.tile_size_m)
+      throw InputError(atlas_dir_.string() + ": atlas CRS or tile size differ from the city's");
+    for (std::size_t u = 0; u < atlas_->units.size(); ++u) {
+      const auto& unit = atlas_->units[u];
+      std::size_t t = 0;
+      while (t < city_.tiles.size() && city_.tiles[t].id != unit.tile_id) ++t;
+      if (t == city_.tiles.size())
+        throw InputError(atlas_dir_.string() + ": unit " + unit.file + " names tile " +
+                         unit.tile_id + ", which the city does not have");
+      if (unit.slot_count == 0 || unit.first_slot + unit.slot_count > atlas_->slot_times.size())
+        throw InputError(atlas_dir_.string() + ": unit " + unit.file + ": slots out of range");
+      units_of_tile_[t].push_back(u);
+    }
+  }
+  // Bounds: squares; heights from tile metadata (cheap: no octree is read).
+  Eigen::AlignedBox2d xy;
+  double z_lo = std::numeric_limits<double>::infinity(), z_hi = -z_lo;
+  for (const auto& tile : city_.tiles) {
+    xy.extend(tile.bounds);
+    const auto md = mapping::load_bundle_metadata(city_dir_ / tile.file);
+    z_lo = std::min(z_lo, tile.origin.h_m);
+    const double top = md.bbox.isEmpty() ? 0.0 : md.bbox.max().z();
+    z_hi = std::max(z_hi, tile.origin.h_m + top + mapping::VoxelizeOptions{}.air_above_m);
+  }
+  bounds_ = Eigen::AlignedBox3d(Eigen::Vector3d(xy.min().x(), xy.min().y(), z_lo),
+                                Eigen::Vector3d(xy.max().x(), xy.max().y(), z_hi));
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < city_.tiles.size(); ++i) {
+    const double d = (city_.tiles[i].bounds.center() - xy.center()).squaredNorm();
+    if (d < best) best = d, reference_tile_ = i;
+  }
+  for (std::size_t i = 0; i < city_.tiles.size(); ++i) slots_.push_back(std::make_unique<Slot>());
+  proj_ = std::make_unique<Proj>(city_.crs);
+}
+
+CityEnvironment::~CityEnvironment() {
+  std::vector<std::shared_ptr<const OpenTile>> drop;
+  {
+    std::lock_guard lock(mutex_);
+    for (auto& s : slots_) drop.push_back(std::move(s->held));
+    lru_.clear();
+  }
+  drop.clear();
+}
+
+std::optional<std::size_t> CityEnvironment::tile_at(double x, double y) const {
+  if (!std::isfinite(x) || !std::isfinite(y)) return std::nullopt;
+  const double fi = std::floor((x - city_.grid_origin.x()) / city_.tile_size_m);
+  const double fj = std::floor((y - city_.grid_origin.y()) / city_.tile_size_m);
+  if (std::abs(fi) > 1e9 || std::abs(fj) > 1e9) return std::nullopt;
+  const long long key = cell_key(static_cast<long long>(fi), static_cast<long long>(fj));
+  const auto it = std::lower_bound(grid_.begin(), grid_.end(), std::make_pair(key, std::size_t{0}));
+  if (it == grid_.end() || it->first != key) return std::nullopt;
+  return it->second;
+}
+
+std::shared_ptr<const CityEnvironment::OpenTile> CityEnvironment::load(std::size_t index) const {
+  const mapping::CityTile& tile = city_.tiles[index];
+  // Only the thread that marked the slot opening gets here, so the slot's conversion is ours.
+  Slot& slot = *slots_[index];
+  auto t = std::make_shared<OpenTile>();
+  auto bundle = std::make_shared<mapping::CityBundle>(mapping::load_bundle(city_dir_ / tile.file));
+  if (!bundle->occupancy) throw InputError("bundle has no occupancy map");
+  t->bundle = bundle;
+  if (!slot.conversion) slot.conversion = std::make_shared<const TileConversion>(city_.crs, tile);
+  t->conversion = slot.conversion;
+  const Eigen::AlignedBox3d map_bounds = bundle->occupancy->bounds();
+  auto make_env = [&](std::optional<shadow::Atlas> atlas) {
+    const auto o = environment_options(map_bounds, atlas ? &*atlas : nullptr, options_.use,
+                                       options_.shadow_mode);
+    return std::make_shared<const shadow::LocalEnvironment>(bundle, o, std::move(atlas));
+  };
+  for (const std::size_t u : units_of_tile_[index]) {
+    const shadow::CityAtlasUnit& unit = atlas_->units[u];
+    const fs::path file = atlas_dir_ / unit.file;
+    std::optional<shadow::Atlas> atlas;
+    try {
+      atlas.emplace(shadow::Atlas::open(file, bundle->metadata.bundle_id));
+    } catch (const Error& e) {
+      throw InputError("atlas unit " + unit.file + " refused: " + e.what());
+    }
+    const double half = 0.5 * atlas_->step_s;
+    TileUnit tu;
+    tu.t0 = atlas_->slot_times[unit.first_slot].unix_s - half;
+    tu.t1 = atlas_->slot_times[unit.first_slot + unit.slot_count - 1].unix_s + half;
+    tu.env = make_env(std::move(atlas));
+    t->units.push_back(std::move(tu));
+  }
+  t->base = t->units.empty() ? make_env(std::nullopt) : t->units.front().env;
+  return t;
+}
+
+std::shared_ptr<const CityEnvironment::OpenTile> CityEnvironment::acquire(std::size_t index) const {
+  Slot& slot = *slots_[index];
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    if (slot.cached) {
+      lru_.splice(lru_.begin(), lru_, slot.lru_pos);
+      return slot.held;
+    }
+    if (auto alive = slot.live.lock()) {  // evicted but still in use: take it back
+      lru_.push_front(index);
+      slot.lru_pos = lru_.begin();
+      slot.cached = true;
+      slot.held = alive;
+      return alive;
+    }
+    if (!slot.error.empty()) throw InputError(slot.error);
+    if (slot.opening) {
+      released_.wait(lock);
+      continue;
+    }
+    if (live_ + opening_ < options_.max_open_tiles) break;
+    if (!lru_.empty()) {
+      // Close the least recently used; its tile dies when its last query ends, outside the lock
+      // (the deleter takes the lock).
+      Slot& victim = *slots_[lru_.back()];
+      lru_.pop_back();
+      victim.cached = false;
+      std::shared_ptr<const OpenTile> drop = std::move(victim.held);
+      lock.unlock();
+      drop.reset();
+      lock.lock();
+      continue;
+    }
+    released_.wait(lock);  // every open tile is in use by another query
+  }
+  slot.opening = true;
+  ++opening_;
+  lock.unlock();
+  std::shared_ptr<const OpenTile> loaded;
+  std::string error;
+  try {
+    loaded = load(index);
+  } catch (const std::exception& e) {
+    error = "tile " + city_.tiles[index].id + " (" +
+            (city_dir_ / city_.tiles[index].file).string() + "): " + e.what();
+  }
+  lock.lock();
+  slot.opening = false;
+  --opening_;
+  if (!loaded) {
+    slot.error = error;
+    released_.notify_all();
+    throw InputError(error);
+  }
+  ++live_;
+  ++opens_;
+  peak_ = std::max(peak_, live_);
+  // The counted reference: when the last user lets go, the tile closes and frees its place.
+  std::shared_ptr<const OpenTile> counted(loaded.get(), [this, keep = loaded](const OpenTile*) {
+    {
+      std::lock_guard l(mutex_);
+      --live_;
+    }
+    released_.notify_all();
+  });
+  slot.live = counted;
+  slot.held = counted;
+  lru_.push_front(index);
+  slot.lru_pos = lru_.begin();
+  slot.cached = true;
+  released_.notify_all();
+  return counted;
+}
+
+std::size_t CityEnvironment::open_tiles() const {
+  std::lock_guard lock(mutex_);
+  return live_;
+}
+std::size_t CityEnvironment::peak_open_tiles() const {
+  std::lock_guard lock(mutex_);
+  return peak_;
+}
+std::size_t CityEnvironment::tile_opens() const {
+  std::lock_guard lock(mutex_);
+  return opens_;
+}
+
+Eigen::Vector3d CityEnvironment::to_tile_frame(std::size_t tile, const Eigen::Vector3d& crs) const {
+  return acquire(tile)->conversion->to_tile(crs);
+}
+
+std::shared_ptr<const shadow::LocalEnvironment> CityEnvironment::tile_environment(
+    std::size_t tile, shadow::UtcTime t) const {
+  auto open = acquire(tile);
+  const shadow::LocalEnvironment& env = open->at(t);
+  return {open, &env};  // aliasing: keeps the tile open
+}
+
+Eigen::AlignedBox3d CityEnvironment::bounds() const { return bounds_; }
+
+shadow::Occupancy CityEnvironment::occupancy(const Eigen::Vector3d& p) const {
+  const auto tile = tile_at(p.x(), p.y());
+  if (!tile) return shadow::Occupancy::unknown;
+  const auto open = acquire(*tile);
+  return open->base->occupancy(open->conversion->to_tile(p));
+}
+
+double CityEnvironment::clearance(const Eigen::Vector3d& p) const {
+  const auto tile = tile_at(p.x(), p.y());
+  if (!tile) return 0.0;
+  const auto open = acquire(*tile);
+  return open->base->clearance(open->conversion->to_tile(p));
+}
+
+bool CityEnvironment::sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const {
+  const auto tile = tile_at(p.x(), p.y());
+  if (!tile) return false;
+  const auto open = acquire(*tile);
+  return open->at(t).sunlit(open->conversion->to_tile(p), t);
+}
+
+double CityEnvironment::solar_power(const shadow::Pose& pose, shadow::UtcTime t) const {
+  const auto tile = tile_at(pose.position.x(), pose.position.y());
+  if (!tile) return 0.0;
+  const auto open = acquire(*tile);
+  shadow::Pose local = pose;
+  local.position = open->conversion->to_tile(pose.position);
+  return open->at(t).solar_power(local, t);
+}
+
+shadow::SunPosition CityEnvironment::sun(shadow::UtcTime t) const {
+  return acquire(reference_tile_)->at(t).sun(t);
+}
+
+template <class F>
+void CityEnvironment::for_each_tile(const std::vector<Eigen::Vector3d>& positions, F&& f) const {
+  std::vector<std::size_t> tile_of(positions.size());
+  bool one_tile = true;
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    tile_of[i] = tile_at(positions[i].x(), positions[i].y()).value_or(kNoTile);
+    one_tile = one_tile && tile_of[i] == tile_of[0];
+  }
+  std::vector<std::size_t> order(positions.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  if (!one_tile)
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return tile_of[a] < tile_of[b]; });
+  std::vector<std::size_t> group;
+  for (std::size_t k = 0; k < order.size();) {
+    const std::size_t tile = tile_of[order[k]];
+    group.clear();
+    while (k < order.size() && tile_of[order[k]] == tile) group.push_back(order[k++]);
+    f(tile, group);
+  }
+}
+
+std::vector<shadow::Occupancy> CityEnvironment::occupancy_batch(
+    const std::vector<Eigen::Vector3d>& points) const {
+  std::vector<shadow::Occupancy> out(points.size(), shadow::Occupancy::unknown);
+  std::vector<Eigen::Vector3d> local;
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+    if (tile == kNoTile) return;
+    const auto open = acquire(tile);
+    local.resize(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k)
+      local[k] = open->conversion->to_tile(points[idx[k]]);
+    const auto r = open->base->occupancy_batch(local);
+    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+  });
+  return out;
+}
+
+std::vector<double> CityEnvironment::clearance_batch(
+    const std::vector<Eigen::Vector3d>& points) const {
+  std::vector<double> out(points.size(), 0.0);
+  std::vector<Eigen::Vector3d> local;
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+    if (tile == kNoTile) return;
+    const auto open = acquire(tile);
+    local.resize(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k)
+      local[k] = open->conversion->to_tile(points[idx[k]]);
+    const auto r = open->base->clearance_batch(local);
+    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+  });
+  return out;
+}
+
+std::vector<bool> CityEnvironment::sunlit_batch(const std::vector<Eigen::Vector3d>& points,
+                                                shadow::UtcTime t) const {
+  std::vector<bool> out(points.size(), false);
+  std::vector<Eigen::Vector3d> local;
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+    if (tile == kNoTile) return;
+    const auto open = acquire(tile);
+    local.resize(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k)
+      local[k] = open->conversion->to_tile(points[idx[k]]);
+    const auto r = open->at(t).sunlit_batch(local, t);
+    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+  });
+  return out;
+}
+
+std::vector<double> CityEnvironment::solar_power_batch(const std::vector<shadow::Pose>& poses,
+                                                       shadow::UtcTime t) const {
+  std::vector<double> out(poses.size(), 0.0);
+  std::vector<Eigen::Vector3d> positions(poses.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) positions[i] = poses[i].position;
+  std::vector<shadow::Pose> local;
+  for_each_tile(positions, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+    if (tile == kNoTile) return;
+    const auto open = acquire(tile);
+    local.resize(idx.size());
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      local[k] = poses[idx[k]];
+      local[k].position = open->conversion->to_tile(poses[idx[k]].position);
+    }
+    const auto r = open->at(t).solar_power_batch(local, t);
+    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+  });
+  return out;
+}
+
+server::BundleInfo CityEnvironment::info() const {
+  server::BundleInfo i;
+  i.kind = "city";
+  i.bundle_id = city_dir_.filename().string();
+  i.crs = city_.crs;
+  const mapping::GeoPoint& o = city_.tiles[reference_tile_].origin;
+  i.origin_lat_deg = o.lat_deg;
+  i.origin_lon_deg = o.lon_deg;
+  i.origin_h_m = o.h_m;
+  i.resolution_m = city_.resolution_m;
+  i.atlas = atlas_dir_.empty() ? std::string() : atlas_dir_.filename().string();
+  i.tiles = city_.tiles.size();
+  i.tile_size_m = city_.tile_size_m;
+  return i;
+}
+
+}  // namespace helio::app

@@ -1,0 +1,125 @@
+// City serving throughput (docs/performance.md, "Serving a city"): sunlit and occupancy batches
+// on a CityEnvironment against the same batches on one tile's LocalEnvironment, side by side
+// in one run. The city is the tests' fixture (tests/app/city_atlas_fixture.hpp): two Berlin
+// LoD2 files as 500 m tiles at 4 m voxels, a city atlas of 4 m cells, two units per tile.
+//
+//   build/bench/bench_city [POINTS]
+//
+// Rows: "tile" is the tile's own LocalEnvironment at points already in its frame; "city, one
+// tile" the CityEnvironment at the same points in the CRS (routing + conversion + the same
+// LocalEnvironment); "city, all tiles" CRS points spread over all 8 tiles (batches span
+// tiles). Warm: every tile opened before timing. Each row is the best of kRepeats runs,
+// interleaved so that a load spike hits all rows alike.
+#include "app/city_atlas_fixture.hpp"
+
+#include "helio/app/city_environment.hpp"
+#include "helio/shadow/local_environment.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+using helio::app::CityEnvironment;
+using Clock = std::chrono::steady_clock;
+
+constexpr std::size_t kBatch = 1000;  // points per request, as a client would batch
+constexpr int kRepeats = 7;
+constexpr double kHeightSpanM = 60.0;
+
+double seconds(const std::function<void()>& f) {
+  const auto t0 = Clock::now();
+  f();
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::vector<Eigen::Vector3d> points_in(const Eigen::AlignedBox2d& box, double h0, std::size_t n,
+                                       unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < n; ++i)
+    out.emplace_back(box.min().x() + u(rng) * box.sizes().x(),
+                     box.min().y() + u(rng) * box.sizes().y(), h0 + u(rng) * kHeightSpanM);
+  return out;
+}
+
+template <class Query>
+void batched(const std::vector<Eigen::Vector3d>& pts, std::size_t& sink, const Query& q) {
+  std::vector<Eigen::Vector3d> batch;
+  for (std::size_t i = 0; i < pts.size(); i += kBatch) {
+    batch.assign(pts.begin() + i, pts.begin() + std::min(i + kBatch, pts.size()));
+    sink += q(batch);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 200000;
+  std::printf("building the fixture city and atlas...\n");
+  const auto& f = helio::app::test::city_atlas_fixture();
+  const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = 16});
+  std::size_t tile = 0;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i)
+    if (f.manifest.tiles[i].buildings > f.manifest.tiles[tile].buildings) tile = i;
+  const auto& info = f.manifest.tiles[tile];
+  const helio::shadow::UtcTime t{helio::app::test::kFixtureStartUnixS +
+                                 helio::app::test::kFixtureStepS};
+  const auto crs_one = points_in(info.bounds, info.origin.h_m, n, 1);
+  std::vector<Eigen::Vector3d> local(crs_one.size());
+  for (std::size_t i = 0; i < crs_one.size(); ++i) local[i] = city.to_tile_frame(tile, crs_one[i]);
+  Eigen::AlignedBox2d all;
+  for (const auto& ti : f.manifest.tiles) all.extend(ti.bounds);
+  const auto crs_all = points_in(all, info.origin.h_m, n, 2);
+  (void)city.occupancy_batch(crs_all);  // warm: every tile open
+  const auto env = city.tile_environment(tile, t);
+
+  struct Row {
+    const char* name;
+    std::function<void(std::size_t&)> run;
+    double best_s = 1e300;
+  };
+  auto lit = [&](const helio::shadow::Environment& e, const std::vector<Eigen::Vector3d>& p) {
+    return [&e, &p, t](std::size_t& sink) {
+      batched(p, sink, [&](const auto& b) {
+        const auto r = e.sunlit_batch(b, t);
+        return static_cast<std::size_t>(std::count(r.begin(), r.end(), true));
+      });
+    };
+  };
+  auto occ = [](const helio::shadow::Environment& e, const std::vector<Eigen::Vector3d>& p) {
+    return [&e, &p](std::size_t& sink) {
+      batched(p, sink, [&](const auto& b) {
+        const auto r = e.occupancy_batch(b);
+        return static_cast<std::size_t>(
+            std::count(r.begin(), r.end(), helio::shadow::Occupancy::free));
+      });
+    };
+  };
+  std::vector<Row> rows = {{"sunlit     tile", lit(*env, local)},
+                           {"sunlit     city, one tile", lit(city, crs_one)},
+                           {"sunlit     city, all tiles", lit(city, crs_all)},
+                           {"occupancy  tile", occ(*env, local)},
+                           {"occupancy  city, one tile", occ(city, crs_one)},
+                           {"occupancy  city, all tiles", occ(city, crs_all)}};
+  std::size_t sink = 0;
+  for (int r = 0; r < kRepeats; ++r)
+    for (Row& row : rows) row.best_s = std::min(row.best_s, seconds([&] { row.run(sink); }));
+  std::printf("%zu points, batches of %zu, tile %s (%zu buildings), best of %d\n", n, kBatch,
+              info.id.c_str(), info.buildings, kRepeats);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const double rate = n / rows[i].best_s;
+    const double base = n / rows[i - i % 3].best_s;
+    std::printf("%-28s %8.2f M points/s  %5.1f %% of tile\n", rows[i].name, rate / 1e6,
+                100.0 * rate / base);
+  }
+  std::printf("(checksum %zu)\n", sink);
+  return 0;
+}

@@ -1,0 +1,91 @@
+// `helio query CITY ...` and `helio serve CITY --atlas ATLASDIR` as a user runs them, on the
+// city of city_atlas_fixture.hpp. Truths: CityEnvironment in this process (tested against the
+// tiles in test_city_environment.cpp), PROJ through mapping::Georeference, and for --exact the
+// exact point test built here from gather_halo_mesh and ERFA's sun at the tile origin.
+#include "app/city_atlas_fixture.hpp"
+
+#include "helio/app/city_environment.hpp"
+#include "helio/shadow/exact_shadow.hpp"
+#include "helio/shadow/sun.hpp"
+#include "support/cli.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sstream>
+
+namespace helio::app {
+namespace {
+
+using nlohmann::json;
+using test::city_atlas_fixture;
+
+std::string triple(const Eigen::Vector3d& p) {
+  std::ostringstream os;
+  os.precision(17);
+  os << p.x() << " " << p.y() << " " << p.z();
+  return os.str();
+}
+
+TEST(CityCliQuery, OccupancySunlitAndExactOnACity) {
+  const auto& f = city_atlas_fixture();
+  const CityEnvironment city(f.city, f.atlas);
+  // Points around the most built tile's centre, at street and roof heights.
+  std::size_t tile = 0;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i)
+    if (f.manifest.tiles[i].buildings > f.manifest.tiles[tile].buildings) tile = i;
+  const auto& info = f.manifest.tiles[tile];
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 12; ++i)
+    pts.emplace_back(info.bounds.min().x() + 20 + 37.0 * i, info.bounds.min().y() + 15 + 41.0 * i,
+                     info.origin.h_m + 3 + 2.5 * i);
+  std::string args;
+  for (const auto& p : pts) args += " " + triple(p);
+  const std::string time = "2026-06-21T10:00:00Z";
+  const shadow::UtcTime t = shadow::parse_iso8601(time);
+
+  const auto occ = helio::test::run_cli("query " + f.city.string() + " occupancy" + args +
+                                        " --atlas " + f.atlas.string() + " --json");
+  ASSERT_EQ(occ.exit_code, 0) << occ.output;
+  const json o = json::parse(occ.out);
+  const auto lit =
+      helio::test::run_cli("query " + f.city.string() + " sunlit" + args + " --atlas " +
+                           f.atlas.string() + " --time " + time + " --json");
+  ASSERT_EQ(lit.exit_code, 0) << lit.output;
+  const json s = json::parse(lit.out);
+  const auto exact = helio::test::run_cli("query " + f.city.string() + " sunlit" + args +
+                                          " --exact --time " + time + " --json");
+  ASSERT_EQ(exact.exit_code, 0) << exact.output;
+  const json e = json::parse(exact.out);
+
+  const shadow::SunPosition sun =
+      shadow::sun_position(info.origin.lat_deg, info.origin.lon_deg, info.origin.h_m, t);
+  const shadow::ExactShadow truth(shadow::gather_halo_mesh(
+      f.city, f.manifest, info.id, sun.direction_enu, shadow::TileAtlasOptions{}.halo_cap_m));
+  const mapping::Georeference proj(f.manifest.crs, info.origin);
+  std::size_t lit_count = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(o["occupancy"][i], shadow::to_string(city.occupancy(pts[i]))) << i;
+    EXPECT_EQ(s["sunlit"][i], city.sunlit(pts[i], t)) << i;
+    const bool want = truth.sunlit(proj.to_local(pts[i]), sun.direction_enu);
+    EXPECT_EQ(e["sunlit"][i], want) << i;
+    lit_count += want;
+  }
+  EXPECT_GT(lit_count, 0u);
+  EXPECT_LT(lit_count, pts.size());  // some points shaded, some lit
+
+  // The same first point as WGS84.
+  const mapping::GeoPoint g = proj.to_geographic(pts[0]);
+  const auto w =
+      helio::test::run_cli("query " + f.city.string() + " occupancy " +
+                           triple({g.lat_deg, g.lon_deg, g.h_m}) + " --frame wgs84 --json");
+  ASSERT_EQ(w.exit_code, 0) << w.output;
+  EXPECT_EQ(json::parse(w.out)["occupancy"], o["occupancy"][0]);
+
+  const auto i = helio::test::run_cli("query " + f.city.string() + " info --json");
+  ASSERT_EQ(i.exit_code, 0) << i.output;
+  EXPECT_EQ(json::parse(i.out)["bundle"]["kind"], "city");
+}
+
+}  // namespace
+}  // namespace helio::app
