@@ -8,11 +8,13 @@
 // Rows: "tile" is the tile's own LocalEnvironment at points already in its frame; "city, one
 // tile" the CityEnvironment at the same points in the CRS (routing + conversion + the same
 // LocalEnvironment); "city, all tiles" CRS points spread over all 8 tiles (batches span
-// tiles). Warm: every tile opened before timing. Each row is the best of kRepeats runs,
-// interleaved so that a load spike hits all rows alike.
+// tiles); "sunlit req" rows the same batches as protocol request lines through the server's
+// Dispatcher (parse, validate, answer, reply text; no socket). Warm: every tile opened first. Each
+// row is the best of kRepeats runs, interleaved so that a load spike hits all rows alike.
 #include "app/city_atlas_fixture.hpp"
 
 #include "helio/app/city_environment.hpp"
+#include "helio/server/protocol.hpp"
 #include "helio/shadow/local_environment.hpp"
 
 #include <algorithm>
@@ -21,6 +23,7 @@
 #include <cstdlib>
 #include <functional>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -48,6 +51,22 @@ std::vector<Eigen::Vector3d> points_in(const Eigen::AlignedBox2d& box, double h0
     out.emplace_back(box.min().x() + u(rng) * box.sizes().x(),
                      box.min().y() + u(rng) * box.sizes().y(), h0 + u(rng) * kHeightSpanM);
   return out;
+}
+
+/// Request lines of `sunlit` with kBatch points each, as a client sends them.
+std::vector<std::string> sunlit_lines(const std::vector<Eigen::Vector3d>& pts) {
+  std::vector<std::string> lines;
+  for (std::size_t i = 0; i < pts.size(); i += kBatch) {
+    std::ostringstream os;
+    os.precision(10);
+    os << R"({"id":1,"method":"sunlit","params":{"time":"2026-06-21T10:00:00Z","points":[)";
+    for (std::size_t k = i; k < std::min(i + kBatch, pts.size()); ++k)
+      os << (k == i ? "" : ",") << "[" << pts[k].x() << "," << pts[k].y() << "," << pts[k].z()
+         << "]";
+    os << "]}}";
+    lines.push_back(os.str());
+  }
+  return lines;
 }
 
 template <class Query>
@@ -103,12 +122,23 @@ int main(int argc, char** argv) {
       });
     };
   };
+  auto wire = [](const helio::shadow::Environment& e, const std::vector<Eigen::Vector3d>& p) {
+    auto lines = std::make_shared<std::vector<std::string>>(sunlit_lines(p));
+    auto d = std::make_shared<helio::server::Dispatcher>(e, std::nullopt, helio::server::Limits{});
+    return [lines, d](std::size_t& sink) {
+      helio::server::Dispatcher::Session session;
+      for (const auto& line : *lines) sink += d->handle(line, session).reply.size();
+    };
+  };
   std::vector<Row> rows = {{"sunlit     tile", lit(*env, local)},
                            {"sunlit     city, one tile", lit(city, crs_one)},
                            {"sunlit     city, all tiles", lit(city, crs_all)},
                            {"occupancy  tile", occ(*env, local)},
                            {"occupancy  city, one tile", occ(city, crs_one)},
-                           {"occupancy  city, all tiles", occ(city, crs_all)}};
+                           {"occupancy  city, all tiles", occ(city, crs_all)},
+                           {"sunlit req tile", wire(*env, local)},
+                           {"sunlit req city, one tile", wire(city, crs_one)},
+                           {"sunlit req city, all tiles", wire(city, crs_all)}};
   std::size_t sink = 0;
   for (int r = 0; r < kRepeats; ++r)
     for (Row& row : rows) row.best_s = std::min(row.best_s, seconds([&] { row.run(sink); }));

@@ -63,7 +63,9 @@ TileConversion::TileConversion(const std::string& crs, const mapping::CityTile& 
         y.row(row) = proj.to_local(p).transpose();
         ++row;
       }
-  coeff_ = a.colPivHouseholderQr().solve(y);
+  const Eigen::Matrix<double, 9, 3> coeff = a.colPivHouseholderQr().solve(y);
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 9; ++j) c_[k][j] = coeff(j, k);
   for (int i = 0; i < kCheckSamples; ++i)
     for (int j = 0; j < kCheckSamples; ++j)
       for (const double h : kCheckHeightsRel) {
@@ -407,38 +409,74 @@ shadow::SunPosition CityEnvironment::sun(shadow::UtcTime t) const {
 
 template <class F>
 void CityEnvironment::for_each_tile(const std::vector<Eigen::Vector3d>& positions, F&& f) const {
-  std::vector<std::size_t> tile_of(positions.size());
-  bool one_tile = true;
-  for (std::size_t i = 0; i < positions.size(); ++i) {
-    tile_of[i] = tile_at(positions[i].x(), positions[i].y()).value_or(kNoTile);
-    one_tile = one_tile && tile_of[i] == tile_of[0];
+  if (positions.empty()) return;
+  // Common case first: every position in the first one's square (comparisons only).
+  const auto first = tile_at(positions[0].x(), positions[0].y());
+  if (first) {
+    const auto& b = city_.tiles[*first].bounds;
+    bool inside = true;
+    for (const Eigen::Vector3d& p : positions)
+      inside = inside && p.x() >= b.min().x() && p.x() < b.max().x() && p.y() >= b.min().y() &&
+               p.y() < b.max().y();
+    if (inside) {
+      f(*first, static_cast<const std::vector<std::size_t>*>(nullptr));
+      return;
+    }
   }
+  // Counting sort by tile (positions in no tile last), stable within a tile.
+  const std::size_t none = city_.tiles.size();
+  std::vector<std::size_t> tile_of(positions.size());
+  std::vector<std::size_t> start(none + 2, 0);
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    tile_of[i] = tile_at(positions[i].x(), positions[i].y()).value_or(none);
+    ++start[tile_of[i] + 1];
+  }
+  for (std::size_t t = 1; t < start.size(); ++t) start[t] += start[t - 1];
   std::vector<std::size_t> order(positions.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  if (!one_tile)
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t a, std::size_t b) { return tile_of[a] < tile_of[b]; });
+  std::vector<std::size_t> next(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < positions.size(); ++i) order[next[tile_of[i]]++] = i;
   std::vector<std::size_t> group;
-  for (std::size_t k = 0; k < order.size();) {
-    const std::size_t tile = tile_of[order[k]];
-    group.clear();
-    while (k < order.size() && tile_of[order[k]] == tile) group.push_back(order[k++]);
-    f(tile, group);
+  for (std::size_t t = 0; t <= none; ++t) {
+    if (start[t] == start[t + 1]) continue;
+    group.assign(order.begin() + start[t], order.begin() + start[t + 1]);
+    f(t == none ? kNoTile : t, &group);
   }
 }
+
+namespace {
+
+/// The positions of a tile's group (all of `in` when idx is null) converted into its frame.
+template <class T, class Position>
+std::vector<T> gather(const std::vector<T>& in, const std::vector<std::size_t>* idx,
+                      const TileConversion& c, const Position& position) {
+  const std::size_t n = idx ? idx->size() : in.size();
+  std::vector<T> out(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    out[k] = in[idx ? (*idx)[k] : k];
+    position(out[k]) = c.to_tile(position(out[k]));
+  }
+  return out;
+}
+
+/// Writes a group's answers back to their places.
+template <class Out, class R>
+void scatter(Out& out, const std::vector<std::size_t>* idx, const R& r) {
+  for (std::size_t k = 0; k < r.size(); ++k) out[idx ? (*idx)[k] : k] = r[k];
+}
+
+Eigen::Vector3d& point_of(Eigen::Vector3d& p) { return p; }
+Eigen::Vector3d& position_of(shadow::Pose& p) { return p.position; }
+
+}  // namespace
 
 std::vector<shadow::Occupancy> CityEnvironment::occupancy_batch(
     const std::vector<Eigen::Vector3d>& points) const {
   std::vector<shadow::Occupancy> out(points.size(), shadow::Occupancy::unknown);
-  std::vector<Eigen::Vector3d> local;
-  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>* idx) {
     if (tile == kNoTile) return;
     const auto open = acquire(tile);
-    local.resize(idx.size());
-    for (std::size_t k = 0; k < idx.size(); ++k)
-      local[k] = open->conversion->to_tile(points[idx[k]]);
-    const auto r = open->base->occupancy_batch(local);
-    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+    scatter(out, idx,
+            open->base->occupancy_batch(gather(points, idx, *open->conversion, point_of)));
   });
   return out;
 }
@@ -446,15 +484,11 @@ std::vector<shadow::Occupancy> CityEnvironment::occupancy_batch(
 std::vector<double> CityEnvironment::clearance_batch(
     const std::vector<Eigen::Vector3d>& points) const {
   std::vector<double> out(points.size(), 0.0);
-  std::vector<Eigen::Vector3d> local;
-  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>* idx) {
     if (tile == kNoTile) return;
     const auto open = acquire(tile);
-    local.resize(idx.size());
-    for (std::size_t k = 0; k < idx.size(); ++k)
-      local[k] = open->conversion->to_tile(points[idx[k]]);
-    const auto r = open->base->clearance_batch(local);
-    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+    scatter(out, idx,
+            open->base->clearance_batch(gather(points, idx, *open->conversion, point_of)));
   });
   return out;
 }
@@ -462,15 +496,15 @@ std::vector<double> CityEnvironment::clearance_batch(
 std::vector<bool> CityEnvironment::sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                                 shadow::UtcTime t) const {
   std::vector<bool> out(points.size(), false);
-  std::vector<Eigen::Vector3d> local;
-  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+  for_each_tile(points, [&](std::size_t tile, const std::vector<std::size_t>* idx) {
     if (tile == kNoTile) return;
     const auto open = acquire(tile);
-    local.resize(idx.size());
-    for (std::size_t k = 0; k < idx.size(); ++k)
-      local[k] = open->conversion->to_tile(points[idx[k]]);
-    const auto r = open->at(t).sunlit_batch(local, t);
-    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+    const auto local = gather(points, idx, *open->conversion, point_of);
+    if (!idx) {
+      out = open->at(t).sunlit_batch(local, t);
+      return;
+    }
+    scatter(out, idx, open->at(t).sunlit_batch(local, t));
   });
   return out;
 }
@@ -480,17 +514,11 @@ std::vector<double> CityEnvironment::solar_power_batch(const std::vector<shadow:
   std::vector<double> out(poses.size(), 0.0);
   std::vector<Eigen::Vector3d> positions(poses.size());
   for (std::size_t i = 0; i < poses.size(); ++i) positions[i] = poses[i].position;
-  std::vector<shadow::Pose> local;
-  for_each_tile(positions, [&](std::size_t tile, const std::vector<std::size_t>& idx) {
+  for_each_tile(positions, [&](std::size_t tile, const std::vector<std::size_t>* idx) {
     if (tile == kNoTile) return;
     const auto open = acquire(tile);
-    local.resize(idx.size());
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-      local[k] = poses[idx[k]];
-      local[k].position = open->conversion->to_tile(poses[idx[k]].position);
-    }
-    const auto r = open->at(t).solar_power_batch(local, t);
-    for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+    scatter(out, idx,
+            open->at(t).solar_power_batch(gather(poses, idx, *open->conversion, position_of), t));
   });
   return out;
 }

@@ -1,5 +1,5 @@
 // A small real city and its city atlas for the city-serving tests: two Berlin LoD2 files
-// imported as 500 m tiles at 4 m voxels (8 tiles), and per tile two atlas units (slots 0-1 and
+// imported as 500 m tiles at 4 m voxels (6 tiles), and per tile two atlas units (slots 0-1 and
 // 2-3 of four slots, 2 h apart on 2026-06-21) built with shadow::build_atlas over the tile
 // bundle's mesh on the tile's square, written in the layout of shadow/city_atlas.hpp. Built
 // once per test program (about 3 s) into a temporary folder removed at exit.

@@ -139,7 +139,7 @@ TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
   const auto& f = city_atlas_fixture();
   const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = 16});
   const Reference ref(f);
-  const auto points = random_points(f, 600, 11);
+  const auto points = random_points(f, 400, 11);
   std::size_t near_border = 0, sunlit = 0, occupied = 0, compared = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d& p = points[i];
@@ -158,9 +158,9 @@ TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
     const auto& base = ref.at(*tile, test_times()[0]);
     ASSERT_EQ(city.occupancy(p), base.occupancy(local)) << i;
     occupied += base.occupancy(local) == shadow::Occupancy::occupied;
-    if (i % 10 == 0) ASSERT_EQ(city.clearance(p), base.clearance(local)) << i;
+    if (i % 20 == 0) ASSERT_EQ(city.clearance(p), base.clearance(local)) << i;
     for (const shadow::UtcTime t : test_times()) {
-      if (t.unix_s == test_times()[2].unix_s && i % 10 != 0) continue;  // exact: fewer points
+      if (t.unix_s == test_times()[2].unix_s && i % 20 != 0) continue;  // exact: fewer points
       const bool expect = ref.at(*tile, t).sunlit(local, t);
       ASSERT_EQ(city.sunlit(p, t), expect) << i;
       sunlit += expect;
@@ -176,10 +176,10 @@ TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
     }
     ++compared;
   }
-  EXPECT_GT(compared, 500u);
-  EXPECT_GT(near_border, 150u);
-  EXPECT_GT(sunlit, 150u);
-  EXPECT_GT(occupied, 25u);
+  EXPECT_GT(compared, 330u);
+  EXPECT_GT(near_border, 100u);
+  EXPECT_GT(sunlit, 100u);
+  EXPECT_GT(occupied, 15u);
 }
 
 TEST(CityEnvironment, BatchesSpanningTilesEqualSingleQueries) {

@@ -66,9 +66,13 @@ class TileConversion {
   /// (easting, northing, height) -> tile frame metres.
   Eigen::Vector3d to_tile(const Eigen::Vector3d& crs) const {
     const double u = crs.x() - centre_.x(), v = crs.y() - centre_.y(), h = crs.z() - h0_;
-    Eigen::Matrix<double, 9, 1> b;
-    b << 1.0, u, v, u * u, u * v, v * v, h, h * u, h * v;
-    return coeff_.transpose() * b;
+    Eigen::Vector3d out;
+    for (int k = 0; k < 3; ++k) {
+      const double* c = &c_[k][0];
+      out[k] = c[0] + u * (c[1] + u * c[3] + v * c[4]) + v * (c[2] + v * c[5]) +
+               h * (c[6] + u * c[7] + v * c[8]);
+    }
+    return out;
   }
   /// Largest difference from PROJ found by the check at construction, metres.
   double checked_error_m() const { return checked_error_m_; }
@@ -76,7 +80,7 @@ class TileConversion {
  private:
   Eigen::Vector2d centre_;
   double h0_ = 0;
-  Eigen::Matrix<double, 9, 3> coeff_;
+  double c_[3][9] = {};  // per frame axis, the coefficients of {1, u, v, uu, uv, vv, h, hu, hv}
   double checked_error_m_ = 0;
 };
 
@@ -144,7 +148,8 @@ class CityEnvironment final : public shadow::Environment {
   std::shared_ptr<const OpenTile> acquire(std::size_t tile) const;
   std::shared_ptr<const OpenTile> load(std::size_t tile) const;
   /// Calls f(tile, indices) once per tile the positions fall in (indices into positions, in
-  /// order); positions in no tile go to f with tile == npos.
+  /// order; null when every position is in that one tile, the common case); positions in no
+  /// tile go to f with tile == npos.
   template <class F>
   void for_each_tile(const std::vector<Eigen::Vector3d>& positions, F&& f) const;
 
