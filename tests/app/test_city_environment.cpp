@@ -33,6 +33,21 @@ constexpr double kHeightLoM = -5.0;   // relative to the tile origin (the city's
 constexpr double kHeightHiM = 80.0;   // above the highest Kreuzberg roofs
 constexpr double kNearBorderM = 1.0;  // "near a tile border"
 
+/// What the tests open the city for: a 6 m clearance cap over a 0..20 m band (local z), so
+/// each tile's clearance map covers -6..26 m only (the map's build is most of the test time).
+WorldUse test_use() {
+  WorldUse use;
+  use.max_clearance_m = 6.0;
+  use.altitude_band = AltitudeBand{0.0, 20.0};
+  return use;
+}
+CityEnvironmentOptions test_options(std::size_t max_open) {
+  CityEnvironmentOptions o;
+  o.max_open_tiles = max_open;
+  o.use = test_use();
+  return o;
+}
+
 /// Index of the tile whose half-open square holds (x, y), by scanning the squares.
 std::optional<std::size_t> owner(const mapping::CityManifest& m, double x, double y) {
   for (std::size_t i = 0; i < m.tiles.size(); ++i) {
@@ -77,7 +92,7 @@ class Reference {
       for (const auto& u : f.atlas_manifest.units) {
         if (u.tile_id != tile.id) continue;
         auto atlas = shadow::Atlas::open(f.atlas / u.file);
-        const auto o = environment_options(bundle->occupancy->bounds(), &atlas, WorldUse{},
+        const auto o = environment_options(bundle->occupancy->bounds(), &atlas, test_use(),
                                            shadow::ShadowMode::atlas);
         units.emplace_back(u.first_slot,
                            std::make_shared<shadow::LocalEnvironment>(bundle, o, std::move(atlas)));
@@ -137,10 +152,10 @@ TEST(CityEnvironment, ConversionToTileFramesIsWithinAMillimetreOfProj) {
 
 TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
   const auto& f = city_atlas_fixture();
-  const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = 16});
+  const CityEnvironment city(f.city, f.atlas, test_options(16));
   const Reference ref(f);
   const auto points = random_points(f, 400, 11);
-  std::size_t near_border = 0, sunlit = 0, occupied = 0, compared = 0;
+  std::size_t near_border = 0, sunlit = 0, occupied = 0, compared = 0, clear = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d& p = points[i];
     const auto tile = owner(f.manifest, p.x(), p.y());
@@ -158,7 +173,10 @@ TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
     const auto& base = ref.at(*tile, test_times()[0]);
     ASSERT_EQ(city.occupancy(p), base.occupancy(local)) << i;
     occupied += base.occupancy(local) == shadow::Occupancy::occupied;
-    if (i % 20 == 0) ASSERT_EQ(city.clearance(p), base.clearance(local)) << i;
+    if (i % 20 == 0) {
+      ASSERT_EQ(city.clearance(p), base.clearance(local)) << i;
+      clear += base.clearance(local) > 0;
+    }
     for (const shadow::UtcTime t : test_times()) {
       if (t.unix_s == test_times()[2].unix_s && i % 20 != 0) continue;  // exact: fewer points
       const bool expect = ref.at(*tile, t).sunlit(local, t);
@@ -180,11 +198,12 @@ TEST(CityEnvironment, EveryQueryEqualsTheOwningTilesLocalEnvironment) {
   EXPECT_GT(near_border, 100u);
   EXPECT_GT(sunlit, 100u);
   EXPECT_GT(occupied, 15u);
+  EXPECT_GT(clear, 2u);
 }
 
 TEST(CityEnvironment, BatchesSpanningTilesEqualSingleQueries) {
   const auto& f = city_atlas_fixture();
-  const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = 16});
+  const CityEnvironment city(f.city, f.atlas, test_options(16));
   auto points = random_points(f, 300, 23);
   points.push_back({0, 0, 0});  // in no tile
   std::set<std::optional<std::size_t>> tiles;
@@ -211,9 +230,9 @@ TEST(CityEnvironment, BatchesSpanningTilesEqualSingleQueries) {
 TEST(CityEnvironment, AtMostNTilesAreOpenUnderConcurrentQueries) {
   const auto& f = city_atlas_fixture();
   constexpr std::size_t kMaxOpen = 2;
-  const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = kMaxOpen});
-  const CityEnvironment all(f.city, f.atlas, {.max_open_tiles = 16});
-  const auto points = random_points(f, 160, 31);
+  const CityEnvironment city(f.city, f.atlas, test_options(kMaxOpen));
+  const CityEnvironment all(f.city, f.atlas, test_options(16));
+  const auto points = random_points(f, 80, 31);
   const shadow::UtcTime t = test_times()[0];
   std::vector<bool> expect(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) expect[i] = all.sunlit(points[i], t);
@@ -223,7 +242,7 @@ TEST(CityEnvironment, AtMostNTilesAreOpenUnderConcurrentQueries) {
     threads.emplace_back([&, k] {
       for (std::size_t i = k; i < points.size(); i += 4) {
         if (city.sunlit(points[i], t) != expect[i]) ++wrong;
-        if (i % 40 == k) {  // a batch over several tiles now and then
+        if (i % 20 == k) {  // a batch over several tiles now and then
           const std::vector<Eigen::Vector3d> batch(
               points.begin() + i, points.begin() + std::min(i + 30, points.size()));
           const auto r = city.sunlit_batch(batch, t);
