@@ -358,7 +358,21 @@ TEST(CityServer, Wgs84PositionsOverASocketEqualCrsOnesAndTheClientWorks) {
       c.call({{"id", 3},
               {"method", "sunlit"},
               {"params", {{"point", {52.5, 13.4, 40}}, {"frame", "etrs"}, {"time", time}}}});
-  EXPECT_TRUE(bad.contains("error")) << bad.dump();
+  EXPECT_EQ(bad["error"]["code"], -32602) << bad.dump();
+  // A server without a WGS84 conversion (a bundle's) refuses "wgs84".
+  const server::Dispatcher plain(city, std::nullopt, server::Limits{});
+  server::Dispatcher::Session session;
+  const auto refused = nlohmann::json::parse(
+      plain
+          .handle(nlohmann::json{{"id", 4},
+                                 {"method", "occupancy"},
+                                 {"params", {{"point", {52.5, 13.4, 40}}, {"frame", "wgs84"}}}}
+                      .dump(),
+                  session)
+          .reply);
+  EXPECT_EQ(refused["error"]["code"], -32602) << refused.dump();
+  EXPECT_NE(refused["error"]["message"].get<std::string>().find("no WGS84 conversion"),
+            std::string::npos);
   // The C++ client on a city, unchanged.
   const server::RemoteEnvironment remote("127.0.0.1:" + std::to_string(running.port));
   EXPECT_TRUE(remote.bounds().isApprox(city.bounds()));
