@@ -7,12 +7,19 @@
 #include "helio/app/city_environment.hpp"
 #include "helio/shadow/exact_shadow.hpp"
 #include "helio/shadow/sun.hpp"
+#include "server/line_client.hpp"
 #include "support/cli.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 namespace helio::app {
 namespace {
@@ -85,6 +92,47 @@ TEST(CityCliQuery, OccupancySunlitAndExactOnACity) {
   const auto i = helio::test::run_cli("query " + f.city.string() + " info --json");
   ASSERT_EQ(i.exit_code, 0) << i.output;
   EXPECT_EQ(json::parse(i.out)["bundle"]["kind"], "city");
+}
+
+TEST(CityCliServe, ServesACityWithItsAtlasOnASocket) {
+  const auto& f = city_atlas_fixture();
+  helio::test::TempDir tmp("helio_city_serve_");
+  const std::string socket = (tmp.path() / "helio.sock").string();
+  const std::string city_dir = f.city.string(), atlas_dir = f.atlas.string();
+  std::vector<std::string> args = {
+      HELIO_CLI_PATH, "serve", city_dir,           "--atlas", atlas_dir,
+      "--socket",     socket,  "--max-open-tiles", "2",       "--no-warm"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(::posix_spawn(&pid, HELIO_CLI_PATH, nullptr, nullptr, argv.data(), environ), 0);
+  for (int i = 0; i < 300 && !std::filesystem::exists(socket); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(std::filesystem::exists(socket));
+  server::test::LineClient c(socket);
+  const json info = c.call({{"id", 1}, {"method", "info"}});
+  EXPECT_EQ(info["result"]["bundle"]["kind"], "city") << info.dump();
+  EXPECT_EQ(info["result"]["bundle"]["tiles"], f.manifest.tiles.size());
+  const CityEnvironment city(f.city, f.atlas);
+  json pts = json::array();
+  std::vector<Eigen::Vector3d> points;
+  for (const auto& tile : f.manifest.tiles)
+    for (int k = 0; k < 5; ++k) {
+      points.emplace_back(tile.bounds.min().x() + 40 + 90.0 * k,
+                          tile.bounds.min().y() + 70 + 80.0 * k, tile.origin.h_m + 2 + 6.0 * k);
+      pts.push_back({points.back().x(), points.back().y(), points.back().z()});
+    }
+  const json r = c.call({{"id", 2},
+                         {"method", "sunlit"},
+                         {"params", {{"points", pts}, {"time", "2026-06-21T10:00:00Z"}}}});
+  ASSERT_TRUE(r.contains("result")) << r.dump();
+  const auto want = city.sunlit_batch(points, shadow::parse_iso8601("2026-06-21T10:00:00Z"));
+  for (std::size_t i = 0; i < points.size(); ++i) EXPECT_EQ(r["result"]["sunlit"][i], want[i]) << i;
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
 }
 
 }  // namespace
