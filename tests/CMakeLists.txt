@@ -40,7 +40,7 @@ helio_add_test_suite(shadow CGAL::CGAL nlohmann_json::nlohmann_json assimp::assi
 helio_add_test_suite(planning nlohmann_json::nlohmann_json)
 helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
 helio_add_test_suite(server helio_asio nlohmann_json::nlohmann_json)
-helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT)
+helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT helio_asio)
 
 # `mpirun -np 2 helio atlas CITY` against the single-process run, and a SIGKILLed run resumed
 # (tests/app/mpi_city_atlas.sh, docs/cluster.md). Release build only: under ASan, OpenMPI's own
