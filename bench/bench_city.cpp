@@ -4,6 +4,7 @@
 // LoD2 files as 500 m tiles at 4 m voxels, a city atlas of 4 m cells, two units per tile.
 //
 //   build/bench/bench_city [POINTS]
+//   build/bench/bench_city --city CITY --atlas ATLASDIR [POINTS]   (a real city: cold and warm)
 //
 // Rows: "tile" is the tile's own LocalEnvironment at points already in its frame; "city, one
 // tile" the CityEnvironment at the same points in the CRS (routing + conversion + the same
@@ -14,8 +15,11 @@
 #include "app/city_atlas_fixture.hpp"
 
 #include "helio/app/city_environment.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/server/protocol.hpp"
+#include "helio/shadow/city_atlas.hpp"
 #include "helio/shadow/local_environment.hpp"
+#include "helio/shadow/time.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -78,13 +82,53 @@ void batched(const std::vector<Eigen::Vector3d>& pts, std::size_t& sink, const Q
   }
 }
 
+/// A real city and its atlas: sunlit batches at random points over every tile, from 0 to
+/// kHeightSpanM above the lowest tile origin, at the atlas's middle slot. "cold" is the first
+/// pass of a fresh CityEnvironment (every tile opened on first use: its bundle read, its atlas
+/// units mapped and verified); "warm" the best of kRepeats passes after it.
+int real_city(const std::string& city_dir, const std::string& atlas_dir, std::size_t n) {
+  const auto manifest = helio::mapping::load_city_manifest(city_dir);
+  const auto atlas = helio::shadow::load_city_atlas_manifest(atlas_dir);
+  Eigen::AlignedBox2d all;
+  double h0 = 1e300;
+  for (const auto& ti : manifest.tiles) all.extend(ti.bounds), h0 = std::min(h0, ti.origin.h_m);
+  const auto pts = points_in(all, h0, n, 3);
+  const helio::shadow::UtcTime t = atlas.slot_times.at(atlas.slot_times.size() / 2);
+  helio::app::CityEnvironmentOptions options;
+  options.max_open_tiles = manifest.tiles.size();
+  const CityEnvironment city(city_dir, atlas_dir, options);
+  std::size_t sink = 0;
+  auto pass = [&] {
+    batched(pts, sink, [&](const auto& b) {
+      const auto r = city.sunlit_batch(b, t);
+      return static_cast<std::size_t>(std::count(r.begin(), r.end(), true));
+    });
+  };
+  const double cold_s = seconds(pass);
+  double warm_s = 1e300;
+  for (int r = 0; r < kRepeats; ++r) warm_s = std::min(warm_s, seconds(pass));
+  std::printf("%s: %zu tiles, %zu points over all of them, batches of %zu, slot %s\n",
+              city_dir.c_str(), manifest.tiles.size(), n, kBatch,
+              helio::shadow::format_iso8601(t).c_str());
+  std::printf("sunlit cold (tiles opened on first use) %8.3f M points/s  (%.2f s)\n",
+              n / cold_s / 1e6, cold_s);
+  std::printf("sunlit warm (best of %d)               %8.3f M points/s  (%.3f s)\n", kRepeats,
+              n / warm_s / 1e6, warm_s);
+  std::printf("(checksum %zu)\n", sink);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 5 && std::string(argv[1]) == "--city" && std::string(argv[3]) == "--atlas")
+    return real_city(argv[2], argv[4], argc > 5 ? std::strtoul(argv[5], nullptr, 10) : 2000000);
   const std::size_t n = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 200000;
   std::printf("building the fixture city and atlas...\n");
   const auto& f = helio::app::test::city_atlas_fixture();
-  const CityEnvironment city(f.city, f.atlas, {.max_open_tiles = 16});
+  helio::app::CityEnvironmentOptions options;
+  options.max_open_tiles = 16;
+  const CityEnvironment city(f.city, f.atlas, options);
   std::size_t tile = 0;
   for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i)
     if (f.manifest.tiles[i].buildings > f.manifest.tiles[tile].buildings) tile = i;

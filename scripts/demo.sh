@@ -17,6 +17,16 @@ echo "== import the Berlin-Kreuzberg tile (CityGML LoD2) at 1 m"
 echo "== the five bundled Berlin files (295 buildings) as a city of 1 km tiles (docs/city.md)"
 "$helio" import "$root/assets/cities/berlin" --tile-size 1000 --resolution 1 --out "$out/berlin-city"
 "$helio" info "$out/berlin-city"
+echo "== that city's shadow atlas for 2026-06-21 on 2 MPI ranks, questions to it, the city as glTF"
+# As root OpenMPI must be told it may run; two ranks on two cores need --oversubscribe.
+OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 mpirun --oversubscribe -np 2 \
+  "$helio" atlas "$out/berlin-city" --start 2026-06-21T00:00+02:00 --end 2026-06-22T00:00+02:00 \
+  --step 15m --out "$out/berlin-city-atlas"
+"$helio" query "$out/berlin-city" --atlas "$out/berlin-city-atlas" sunlit 391500 5817500 60 \
+  --time 2026-06-21T16:00+02:00
+"$helio" query "$out/berlin-city" --atlas "$out/berlin-city-atlas" --frame wgs84 \
+  sunlit 52.496829 13.401725 60 --time 2026-06-21T16:00+02:00
+"$helio" export "$out/berlin-city" --out "$out/berlin-city.glb"
 
 echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volumes at 16:00"
 "$helio" atlas "$out/berlin" --start 2026-06-21T00:00:00+02:00 --end 2026-06-22T00:00:00+02:00 \

@@ -350,9 +350,11 @@ TEST(CityServer, Wgs84PositionsOverASocketEqualCrsOnesAndTheClientWorks) {
     EXPECT_EQ(ra["result"], ra2["result"]) << method;
     // And what the environment answers directly.
     const auto direct = city.occupancy_batch(points);
-    if (std::string(method) == "occupancy")
-      for (std::size_t i = 0; i < points.size(); ++i)
+    if (std::string(method) == "occupancy") {
+      for (std::size_t i = 0; i < points.size(); ++i) {
         EXPECT_EQ(ra["result"]["occupancy"][i], shadow::to_string(direct[i])) << i;
+      }
+    }
   }
   const auto bad =
       c.call({{"id", 3},
