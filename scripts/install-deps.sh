@@ -8,7 +8,7 @@ packages=(
   libassimp-dev libompl-dev libcitygml-dev libosmium2-dev zlib1g-dev libbz2-dev libexpat1-dev
   libproj-dev proj-data libgdal-dev liberfa-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
   libasio-dev libssl-dev libcairo2-dev clang-14 libfuzzer-14-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libclang-rt-14-dev clang-format redis-server redis-tools
+  libclang-rt-14-dev clang-format redis-server redis-tools jq
 )
 
 missing=()
