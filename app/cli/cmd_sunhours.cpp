@@ -1,13 +1,18 @@
-// helio sunhours BUNDLE --date YYYY-MM-DD --height M --out FILE.png: hours of direct sun per
+// helio sunhours BUNDLE|CITY --date YYYY-MM-DD --height M --out FILE.png: hours of direct sun per
 // cell at one height above the ground over a day, from the atlas rasteriser (one cell layer).
+// A city: per tile, the same over the tile's square in the tile's frame with the per-slot halo
+// (shadow::gather_halo_mesh), sampled at the centres of a CRS raster of the whole city.
 #include "command_registry.hpp"
 
 #include "helio/app/plot.hpp"
 
 #include "helio/mapping/bundle.hpp"
+#include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/files.hpp"
+#include "helio/mapping/georeference.hpp"
 #include "helio/shadow/atlas.hpp"
+#include "helio/shadow/city_atlas.hpp"
 #include "helio/shadow/sun.hpp"
 #include "helio/shadow/time.hpp"
 
@@ -18,7 +23,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace helio::cli {
@@ -41,11 +48,12 @@ std::array<double, 3> viridis(double t) {
 /// Map of hours (plot module, PNG surface): north up at one scale, cells binned into
 /// kHourBins colours of viridis with one legend entry per bin, roofs drawn over them.
 void write_png(const std::filesystem::path& file, const shadow::AtlasGrid& g,
-               const std::vector<double>& hours, double max_hours, const mapping::CityMesh& mesh,
+               const std::vector<double>& hours, double max_hours, const mapping::CityMesh* mesh,
                const std::string& title) {
   constexpr int kHourBins = 8;
   constexpr double kFigureWidthPx = 1600, kMapHeightPx = 1100;
-  auto bin_of = [&](double h) {
+  auto bin_of = [&](double h) {  // -1: no value (a city's raster outside every tile)
+    if (std::isnan(h)) return -1;
     return std::clamp(int(h / max_hours * kHourBins), 0, kHourBins - 1);
   };
   // One ring per run of same-bin cells along a row, so the map is a few shapes, not millions.
@@ -57,7 +65,7 @@ void write_png(const std::filesystem::path& file, const shadow::AtlasGrid& g,
       std::uint32_t end = ix + 1;
       while (end < g.nx && bin_of(hours[std::size_t{iy} * g.nx + end]) == bin) ++end;
       const double x0 = g.x_min_m + ix * g.resolution_m, x1 = g.x_min_m + end * g.resolution_m;
-      rings[bin].push_back({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}});
+      if (bin >= 0) rings[bin].push_back({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}});
       ix = end;
     }
   }
@@ -71,7 +79,7 @@ void write_png(const std::filesystem::path& file, const shadow::AtlasGrid& g,
                   max_hours * (b + 1) / kHourBins);
     p.polygons(std::move(rings[std::size_t(b)]), {c[0], c[1], c[2]}, 1.0, std::nullopt, label);
   }
-  app::plot::draw_roofs(p, mesh);
+  if (mesh) app::plot::draw_roofs(p, *mesh);
   fig.write_png(file);
 }
 
@@ -84,16 +92,35 @@ shadow::UtcTime parse_date(const std::string& text) {
 }
 
 /// The sun's direction at the middle of every `step` of the day from `day0` while it is above
-/// the horizon at the bundle origin; each sample stands for `step` seconds.
-std::vector<shadow::AtlasSlot> daylight_samples(const mapping::BundleMetadata& meta, double day0,
-                                                double step) {
+/// the horizon at `origin`; each sample stands for `step` seconds. The day is the local mean
+/// solar day at the origin's longitude: 00:00 local mean time is 00:00Z - lon/15 hours.
+/// Throws RangeError when the sun never rises (polar night).
+std::vector<shadow::AtlasSlot> daylight_samples(const mapping::GeoPoint& origin,
+                                                const std::string& date, double step) {
+  const double day0 = parse_date(date).unix_s - origin.lon_deg / 15.0 * 3600.0;
   std::vector<shadow::AtlasSlot> slots;
   for (double t = day0 + step / 2; t < day0 + 86400; t += step) {
-    const auto sun = shadow::sun_position(meta.origin.lat_deg, meta.origin.lon_deg, meta.origin.h_m,
-                                          shadow::UtcTime{t});
+    const auto sun =
+        shadow::sun_position(origin.lat_deg, origin.lon_deg, origin.h_m, shadow::UtcTime{t});
     if (sun.above_horizon()) slots.push_back({shadow::UtcTime{t}, sun.direction_enu});
   }
+  if (slots.empty()) {
+    throw RangeError("--date " + date + ": the sun does not rise at lat " +
+                     std::to_string(origin.lat_deg) + ", lon " + std::to_string(origin.lon_deg));
+  }
   return slots;
+}
+
+/// One cell layer over `extent` (local metres) whose centres are `height` above `ground_z`.
+shadow::AtlasGrid layer_grid(const Eigen::AlignedBox3d& bbox,
+                             const std::optional<Eigen::AlignedBox2d>& extent, double ground_z,
+                             double height, double resolution) {
+  shadow::AtlasGridOptions opt;
+  opt.extent = extent;
+  opt.resolution_m = resolution;
+  opt.z0_m = ground_z + height - resolution / 2;
+  opt.top_m = resolution;
+  return shadow::make_grid(bbox, opt);
 }
 
 /// Hours of direct sun of every column of the one-layer grid `g` over the samples.
@@ -108,6 +135,138 @@ std::vector<double> sun_hours(const mapping::CityBundle& bundle, const shadow::A
     }
   }
   return hours;
+}
+
+/// A city's tile: hours of direct sun of every column of a one-layer grid over the tile's
+/// square in the tile's frame, each slot rasterising the tile's mesh and its halo for that sun.
+struct TileHours {
+  shadow::AtlasGrid grid;
+  std::vector<double> hours;
+  std::size_t slots = 0;
+};
+
+TileHours tile_sun_hours(const std::filesystem::path& city_dir, const mapping::CityManifest& city,
+                         const mapping::CityTile& tile, const std::string& date, double step,
+                         double height, double resolution) {
+  const std::vector<shadow::AtlasSlot> slots = daylight_samples(tile.origin, date, step);
+  // The CRS square in the tile's frame (turned by the meridian convergence), whole cells.
+  const mapping::Georeference to_frame(city.crs, tile.origin);
+  Eigen::AlignedBox2d square;
+  for (const auto corner : {Eigen::AlignedBox2d::BottomLeft, Eigen::AlignedBox2d::BottomRight,
+                            Eigen::AlignedBox2d::TopLeft, Eigen::AlignedBox2d::TopRight}) {
+    const Eigen::Vector2d c = tile.bounds.corner(corner);
+    square.extend(to_frame.to_local(Eigen::Vector3d(c.x(), c.y(), tile.origin.h_m)).head<2>());
+  }
+  const Eigen::AlignedBox2d cells((square.min().array() / resolution).floor() * resolution,
+                                  (square.max().array() / resolution).ceil() * resolution);
+  // Every tile's frame origin is at the city's lowest vertex height (docs/city.md): z = 0 is
+  // the ground, as the city's atlas takes it.
+  const auto meta = mapping::load_bundle_metadata(city_dir / tile.file);
+  const double ground_z = meta.bbox.isEmpty() ? 0.0 : std::min(0.0, meta.bbox.min().z());
+  TileHours out;
+  out.grid = layer_grid(Eigen::AlignedBox3d(), cells, ground_z, height, resolution);
+  out.hours.assign(out.grid.columns(), 0.0);
+  out.slots = slots.size();
+  const double halo_cap_m = shadow::TileAtlasOptions{}.halo_cap_m;
+  for (const auto& s : slots) {
+    const mapping::CityMesh mesh =
+        shadow::gather_halo_mesh(city_dir, city, tile.id, s.sun_enu, halo_cap_m);
+    const shadow::SlotShadow shade = shadow::ShadowRasterizer(mesh, out.grid).compute(s.sun_enu);
+    for (std::size_t c = 0; c < out.grid.columns(); ++c) {
+      if (shade.offsets[c] == shade.offsets[c + 1]) out.hours[c] += step / 3600.0;
+    }
+  }
+  return out;
+}
+
+/// The city's raster: cells of `resolution` in the CRS over the union of the tiles' squares.
+/// hours is NaN outside every tile; `where` holds, per cell with a value, the tile index and
+/// the tile-frame centre of the tile cell the value was taken from.
+struct CityHours {
+  shadow::AtlasGrid grid;  ///< x = easting, y = northing, CRS metres; nz = 1.
+  std::vector<double> hours;
+  std::vector<std::pair<std::size_t, Eigen::Vector2d>> where;
+  std::size_t max_slots = 0;
+};
+
+CityHours city_sun_hours(const std::filesystem::path& city_dir, const mapping::CityManifest& city,
+                         const std::string& date, double step, double height, double resolution) {
+  Eigen::AlignedBox2d all;
+  for (const auto& t : city.tiles) all.extend(t.bounds);
+  CityHours out;
+  out.grid = layer_grid(Eigen::AlignedBox3d(), all, 0.0, height, resolution);
+  out.hours.assign(out.grid.columns(), std::numeric_limits<double>::quiet_NaN());
+  out.where.resize(out.grid.columns());
+  const auto& g = out.grid;
+  for (std::size_t i = 0; i < city.tiles.size(); ++i) {  // one tile in memory at a time
+    const auto& tile = city.tiles[i];
+    const TileHours th = tile_sun_hours(city_dir, city, tile, date, step, height, resolution);
+    out.max_slots = std::max(out.max_slots, th.slots);
+    const mapping::Georeference to_frame(city.crs, tile.origin);
+    const auto& tg = th.grid;
+    for (std::uint32_t iy = 0; iy < g.ny; ++iy)
+      for (std::uint32_t ix = 0; ix < g.nx; ++ix) {
+        const Eigen::Vector3d e = g.cell_centre(ix, iy, 0);
+        const Eigen::Vector2d& lo = tile.bounds.min();
+        const Eigen::Vector2d& hi = tile.bounds.max();  // squares are half-open
+        if (e.x() < lo.x() || e.x() >= hi.x() || e.y() < lo.y() || e.y() >= hi.y()) continue;
+        const Eigen::Vector3d p = to_frame.to_local({e.x(), e.y(), tile.origin.h_m});
+        const auto jx = static_cast<std::int64_t>(std::floor((p.x() - tg.x_min_m) / resolution));
+        const auto jy = static_cast<std::int64_t>(std::floor((p.y() - tg.y_min_m) / resolution));
+        if (jx < 0 || jy < 0 || jx >= tg.nx || jy >= tg.ny) continue;  // cannot happen: cells cover
+        const std::size_t c = std::size_t{iy} * g.nx + ix;
+        out.hours[c] = th.hours[std::size_t(jy) * tg.nx + std::size_t(jx)];
+        out.where[c] = {i, tg.cell_centre(std::uint32_t(jx), std::uint32_t(jy), 0).head<2>()};
+      }
+    std::cerr << "sunhours: tile " << i + 1 << "/" << city.tiles.size() << " " << tile.id << ": "
+              << tg.nx << " x " << tg.ny << " cells, " << th.slots << " daylight samples\n";
+  }
+  return out;
+}
+
+/// easting,northing,hours per CRS cell inside a tile, then the tile and the tile-frame centre
+/// of the cell the value was taken from; written atomically.
+void write_city_csv(const std::filesystem::path& csv, const mapping::CityManifest& city,
+                    const CityHours& h) {
+  write_file_atomically(csv, [&](const std::filesystem::path& tmp) {
+    std::ofstream out(tmp);
+    if (!out) throw InputError(csv.string() + ": cannot create");
+    out << "easting_m,northing_m,hours,tile,tile_x_m,tile_y_m\n";
+    char line[160];
+    for (std::uint32_t iy = 0; iy < h.grid.ny; ++iy)
+      for (std::uint32_t ix = 0; ix < h.grid.nx; ++ix) {
+        const std::size_t c = std::size_t{iy} * h.grid.nx + ix;
+        if (std::isnan(h.hours[c])) continue;
+        const auto e = h.grid.cell_centre(ix, iy, 0);
+        const auto& [tile, p] = h.where[c];
+        std::snprintf(line, sizeof line, "%.3f,%.3f,%.4f,%s,%.4f,%.4f\n", e.x(), e.y(), h.hours[c],
+                      city.tiles[tile].id.c_str(), p.x(), p.y());
+        out << line;
+      }
+    out.flush();
+    if (!out) throw InputError(csv.string() + ": write failed");
+  });
+}
+
+int sunhours_city(const std::string& dir, const std::string& date, double step, double height,
+                  double resolution, const std::string& png, const std::string& csv) {
+  const mapping::CityManifest city = mapping::load_city_manifest(dir);
+  const CityHours h = city_sun_hours(dir, city, date, step, height, resolution);
+  const double max_hours = std::max(1.0, h.max_slots * step / 3600.0);
+  char title[200];
+  std::snprintf(title, sizeof title,
+                "Hours of direct sun, %s, %.1f m above ground (city, %zu tiles, %s)", date.c_str(),
+                height, city.tiles.size(), city.crs.c_str());
+  write_png(png, h.grid, h.hours, max_hours, nullptr, title);
+  if (!csv.empty()) write_city_csv(csv, city, h);
+  std::size_t cells = 0;
+  double mean = 0;
+  for (double v : h.hours)
+    if (!std::isnan(v)) mean += v, ++cells;
+  std::cout << "sunhours " << png << ": city of " << city.tiles.size() << " tiles, " << cells
+            << " CRS cells of " << resolution << " m at " << height << " m, mean sun "
+            << (cells ? mean / double(cells) : 0.0) << " h\n";
+  return 0;
 }
 
 /// x,y,hours per cell (local metres), written atomically.
@@ -138,13 +297,17 @@ const RegisterCommand kSunhours([](CLI::App& app) {
     double height = 1.5, resolution = 1.0;
   };
   auto args = std::make_shared<Args>();
-  cmd->add_option("bundle", args->bundle, "City bundle directory (from helio import)")->required();
-  cmd->add_option("--date", args->date,
-                  "Day YYYY-MM-DD, as local mean solar time 00:00..24:00 at the bundle origin")
+  cmd->add_option("bundle", args->bundle, "City bundle or city directory (from helio import)")
+      ->required();
+  cmd->add_option(
+         "--date", args->date,
+         "Day YYYY-MM-DD, as local mean solar time 00:00..24:00 at the bundle (tile) origin")
       ->required();
   cmd->add_option("--height", args->height, "Height above the ground, metres")->required();
   cmd->add_option("--out", args->out, "PNG map to write")->required();
-  cmd->add_option("--csv", args->csv, "Also write x,y,hours per cell (local metres) to this CSV");
+  cmd->add_option(
+      "--csv", args->csv,
+      "Also write x,y,hours per cell (local metres; a city: easting,northing) to this CSV");
   cmd->add_option("--step", args->step, "Time step; each sample stands for one step")
       ->capture_default_str();
   cmd->add_option("--resolution", args->resolution, "Cell edge, metres")->capture_default_str();
@@ -153,23 +316,24 @@ const RegisterCommand kSunhours([](CLI::App& app) {
     if (!(args->height >= 0) || !std::isfinite(args->height)) {
       throw RangeError("--height must be a non-negative number of metres");
     }
+    if (!(args->resolution > 0) || !std::isfinite(args->resolution)) {
+      throw RangeError("--resolution must be a positive number of metres");
+    }
+    if (mapping::is_city(args->bundle)) {
+      return sunhours_city(args->bundle, args->date, step, args->height, args->resolution,
+                           args->out, args->csv);
+    }
     const mapping::CityBundle bundle = mapping::load_bundle(args->bundle);
     const auto& meta = bundle.metadata;
-    // The day at the origin's longitude: local mean time 00:00 is 00:00Z - lon/15 hours.
-    const double day0 = parse_date(args->date).unix_s - meta.origin.lon_deg / 15.0 * 3600.0;
-    const std::vector<shadow::AtlasSlot> slots = daylight_samples(meta, day0, step);
-    // One cell layer whose centres are at `height` above the ground.
-    shadow::AtlasGridOptions opt;
-    opt.resolution_m = args->resolution;
-    opt.z0_m = meta.bbox.min().z() + args->height - args->resolution / 2;
-    opt.top_m = args->resolution;
-    const shadow::AtlasGrid g = shadow::make_grid(meta.bbox, opt);
+    const std::vector<shadow::AtlasSlot> slots = daylight_samples(meta.origin, args->date, step);
+    const shadow::AtlasGrid g =
+        layer_grid(meta.bbox, std::nullopt, meta.bbox.min().z(), args->height, args->resolution);
     const std::vector<double> hours = sun_hours(bundle, g, slots, step);
     const double max_hours = std::max(1.0, slots.size() * step / 3600.0);
     char title[160];
     std::snprintf(title, sizeof title, "Hours of direct sun, %s, %.1f m above ground (bundle %s)",
                   args->date.c_str(), args->height, meta.bundle_id.substr(0, 12).c_str());
-    write_png(args->out, g, hours, max_hours, bundle.mesh, title);
+    write_png(args->out, g, hours, max_hours, &bundle.mesh, title);
     if (!args->csv.empty()) write_hours_csv(args->csv, g, hours);
     double mean = 0;
     for (double hh : hours) mean += hh;
