@@ -36,11 +36,11 @@ const fs::path kBerlin = fs::path(HELIO_ASSETS_DIR) / "cities" / "berlin";
 const std::vector<fs::path> kFiles = {kBerlin / "tile_3900_5819.gml",
                                       kBerlin / "tile_3910_5819.gml"};
 constexpr double kTileM = 500.0;
-constexpr double kVoxelM = 8.0;     // occupancy is not under test: coarse keeps the import short
-constexpr double kMapCellM = 25.0;  // the CRS raster and the tiles' cells
+constexpr double kVoxelM = 8.0;    // occupancy is not under test: coarse keeps the import short
+constexpr double kMapCellM = 5.0;  // the CRS raster and the tiles' cells
 constexpr double kHeightM = 1.5;
 constexpr double kStepS = 3600.0;  // --step 1h
-constexpr std::size_t kSamplesPerTile = 15;
+constexpr std::size_t kSamplesPerTile = 60;
 constexpr std::size_t kTilesChecked = 3;
 
 struct Row {
@@ -111,7 +111,7 @@ double exact_hours(const ExactShadow& exact, const std::vector<Vector3d>& suns, 
 TEST_F(CitySunhours, HoursAtCrsCellsEqualTheExactTestOnOneBundleInTheOwningTilesFrame) {
   const fs::path png = dir_->path() / "sun.png", csv = dir_->path() / "sun.csv";
   const CliRun run = run_cli("sunhours " + city_dir().string() +
-                             " --date 2024-06-21 --height 1.5 --step 1h --resolution 25 --out " +
+                             " --date 2024-06-21 --height 1.5 --step 1h --resolution 5 --out " +
                              png.string() + " --csv " + csv.string());
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("tile " + std::to_string(city_.tiles.size()) + "/"),
@@ -121,7 +121,8 @@ TEST_F(CitySunhours, HoursAtCrsCellsEqualTheExactTestOnOneBundleInTheOwningTiles
   const std::vector<Row> rows = read_csv(csv);
 
   // Every tile's cells: owned by the tile, and the tile-frame point the CSV names is the CRS
-  // cell centre moved into the tile's frame, up to half a cell's diagonal.
+  // cell centre moved into the tile's frame, up to half a cell on each axis (the centre of the
+  // tile cell holding it).
   std::map<std::string, std::vector<const Row*>> by_tile;
   std::map<std::string, std::unique_ptr<mapping::Georeference>> frames;
   for (const Row& r : rows) {
@@ -131,7 +132,8 @@ TEST_F(CitySunhours, HoursAtCrsCellsEqualTheExactTestOnOneBundleInTheOwningTiles
     auto& frame = frames[r.tile];  // PROJ's set-up is slow: one per tile
     if (!frame) frame = std::make_unique<mapping::Georeference>(city_.crs, t.origin);
     const Vector3d p = frame->to_local({r.easting, r.northing, t.origin.h_m});
-    EXPECT_LE(std::hypot(p.x() - r.x, p.y() - r.y), kMapCellM * std::sqrt(0.5) + 1e-6);
+    EXPECT_LE(std::abs(p.x() - r.x), kMapCellM / 2 + 1e-6) << r.easting << ", " << r.northing;
+    EXPECT_LE(std::abs(p.y() - r.y), kMapCellM / 2 + 1e-6) << r.easting << ", " << r.northing;
     by_tile[r.tile].push_back(&r);
   }
   double area_cells = 0;
