@@ -353,4 +353,27 @@ TEST_F(CliOutputs, SunhoursPngAndCsvMatchTheAtlasSlotsSunlitAtEachCell) {
   EXPECT_GT(partly, 50u) << "the buildings must shade some cells for some hours";
 }
 
+// sunhours in a polar night: a box in Longyearbyen (78.2 N) on 21 December never sees the sun
+// (ERFA puts the noon sun there 11.4 degrees below the horizon), so there is nothing to map:
+// refused with the date and the place named, and no PNG is written.
+TEST(SunhoursPolarNight, ADateWhenTheSunNeverRisesIsRefusedWritingNothing) {
+  const helio::test::TempDir dir("helio_polar_");
+  helio::test::write_box_obj(dir.path() / "box.obj");
+  const auto bundle = dir.path() / "polar";
+  const CliRun imported =
+      run_cli("import '" + (dir.path() / "box.obj").string() +
+              "' --origin 78.22,15.65 --resolution 2 --out '" + bundle.string() + "'");
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  const auto noon = helio::shadow::sun_position(78.22, 15.65, 0,
+                                                helio::shadow::parse_iso8601("2024-12-21T11:00Z"));
+  ASSERT_LT(noon.direction_enu.z(), 0);  // the premise, from the ephemeris itself
+  const auto png = dir.path() / "sun.png";
+  const CliRun r = run_cli("sunhours '" + bundle.string() +
+                           "' --date 2024-12-21 --height 2 --out '" + png.string() + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("2024-12-21"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("does not rise"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(png));
+}
+
 }  // namespace
