@@ -30,6 +30,14 @@ endfunction()
 helio_add_test_suite(mapping CGAL::CGAL nlohmann_json::nlohmann_json)
 # The geodesy and city tests check against PROJ and ERFA directly (independent conversions).
 target_link_libraries(helio_mapping_tests PRIVATE PROJ::proj PkgConfig::ERFA GDAL::GDAL)
+if(HELIO_SANITIZE)
+  # CGAL 5.5's arrangement iterators (under its Boolean set operations) downcast a face to a
+  # derived face type the object does not have: UBSan's vptr check fires inside CGAL's headers,
+  # not in our code. Only this test uses those operations (the exact overlap check), so only its
+  # translation unit goes without the vptr check; every other check stays on.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/mapping/test_synthetic_city.cpp
+                              PROPERTIES COMPILE_OPTIONS -fno-sanitize=vptr)
+endif()
 # The synthetic city generator (bench/synthetic, only the standard library) is tested here.
 if(NOT TARGET helio_synthetic_city_lib)
   add_subdirectory(${PROJECT_SOURCE_DIR}/bench/synthetic ${PROJECT_BINARY_DIR}/synthetic_city)
