@@ -55,6 +55,45 @@ int import_city_of_tiles(const Args& args) {
   return 0;
 }
 
+/// Without --tile-size: one bundle, as before cities existed.
+template <class Args>
+int import_one_bundle(const Args& args) {
+  mapping::ImportRequest req;
+  for (const auto& s : args.sources) req.sources.emplace_back(s);
+  req.options.crs_override = args.source_crs.empty() ? args.crs : args.source_crs;
+  if (args.lod >= 0) req.options.lod = args.lod;
+  req.options.default_height_m = args.default_height;
+  req.options.storey_height_m = args.storey_height;
+  req.options.up_axis = args.up == "y" ? mapping::UpAxis::kY : mapping::UpAxis::kZ;
+  if (!args.origin.empty()) req.options.origin = parse_origin(args.origin);
+  req.voxelize.resolution_m = args.resolution;
+  req.voxelize.air_above_m = args.air_above;
+  req.voxelize.margin_m = args.margin;
+  if (!args.terrain.empty()) req.terrain = args.terrain;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto bundle = mapping::import_city(req);
+  mapping::write_bundle(bundle, args.out);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& m = bundle.metadata;
+  std::cout << "bundle " << args.out << " (" << m.bundle_id << ")\n"
+            << "  buildings  " << m.buildings << " (" << m.building_parts << " building parts)\n"
+            << "  triangles  " << m.triangles << " (" << m.validation.degenerate_triangles_dropped
+            << " degenerate and " << m.validation.duplicate_triangles_dropped
+            << " duplicate dropped)\n"
+            << "  open       " << m.validation.open_buildings.size()
+            << " buildings whose mesh is not closed (see metadata.json)\n"
+            << "  crs        " << m.crs << "\n"
+            << "  origin     lat " << m.origin.lat_deg << " lon " << m.origin.lon_deg << " h "
+            << m.origin.h_m << " m\n"
+            << "  extent     " << m.bbox.sizes().x() << " x " << m.bbox.sizes().y() << " x "
+            << m.bbox.sizes().z() << " m\n"
+            << "  voxels     " << m.resolution_m << " m, " << bundle.occupancy->tree().size()
+            << " octree nodes\n"
+            << "  time       " << s << " s\n";
+  for (const auto& w : m.warnings) std::cerr << "helio: warning: " << w << "\n";
+  return 0;
+}
+
 const RegisterCommand kImport([](CLI::App& app) {
   auto* cmd =
       app.add_subcommand("import", "Import city models into a city bundle (mesh + OctoMap)");
@@ -102,40 +141,7 @@ const RegisterCommand kImport([](CLI::App& app) {
                   "directories or .list files); see docs/city.md");
   return [args]() {
     if (args->tile_size > 0) return import_city_of_tiles(*args);
-    mapping::ImportRequest req;
-    for (const auto& s : args->sources) req.sources.emplace_back(s);
-    req.options.crs_override = args->source_crs.empty() ? args->crs : args->source_crs;
-    if (args->lod >= 0) req.options.lod = args->lod;
-    req.options.default_height_m = args->default_height;
-    req.options.storey_height_m = args->storey_height;
-    req.options.up_axis = args->up == "y" ? mapping::UpAxis::kY : mapping::UpAxis::kZ;
-    if (!args->origin.empty()) req.options.origin = parse_origin(args->origin);
-    req.voxelize.resolution_m = args->resolution;
-    req.voxelize.air_above_m = args->air_above;
-    req.voxelize.margin_m = args->margin;
-    if (!args->terrain.empty()) req.terrain = args->terrain;
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto bundle = mapping::import_city(req);
-    mapping::write_bundle(bundle, args->out);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const auto& m = bundle.metadata;
-    std::cout << "bundle " << args->out << " (" << m.bundle_id << ")\n"
-              << "  buildings  " << m.buildings << " (" << m.building_parts << " building parts)\n"
-              << "  triangles  " << m.triangles << " (" << m.validation.degenerate_triangles_dropped
-              << " degenerate and " << m.validation.duplicate_triangles_dropped
-              << " duplicate dropped)\n"
-              << "  open       " << m.validation.open_buildings.size()
-              << " buildings whose mesh is not closed (see metadata.json)\n"
-              << "  crs        " << m.crs << "\n"
-              << "  origin     lat " << m.origin.lat_deg << " lon " << m.origin.lon_deg << " h "
-              << m.origin.h_m << " m\n"
-              << "  extent     " << m.bbox.sizes().x() << " x " << m.bbox.sizes().y() << " x "
-              << m.bbox.sizes().z() << " m\n"
-              << "  voxels     " << m.resolution_m << " m, " << bundle.occupancy->tree().size()
-              << " octree nodes\n"
-              << "  time       " << s << " s\n";
-    for (const auto& w : m.warnings) std::cerr << "helio: warning: " << w << "\n";
-    return 0;
+    return import_one_bundle(*args);
   };
 });
 
