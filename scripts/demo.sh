@@ -39,6 +39,11 @@ echo "== shadow atlas for 2026-06-21 (15 min slots), sun-hours map, shadow volum
 echo "== plan the Berlin mission with every planner (table, compare.json, plots)"
 "$helio" plan "$root/assets/scenarios/berlin_mission.json" --compare --out "$out/plan"
 
+echo "== plan the low-sun mission (summer evening, 15..45 m, shadows across the direct route)"
+# docs/scenarios.md "The low-sun mission": the battery cannot pay for the shortest path through
+# the shade; compare_shadows.svg/.png show the shadow each path meets when it gets there.
+"$helio" plan "$root/assets/scenarios/berlin_low_sun.json" --compare --out "$out/plan_low_sun"
+
 echo "== fly the Berlin scenario in closed loop (hybrid, reactive, global) through unknown moving obstacles"
 "$helio" simulate "$root/assets/scenarios/berlin_dynamic.json" --compare --out "$out/simulate"
 
