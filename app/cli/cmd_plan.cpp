@@ -91,7 +91,7 @@ int run_scenario(const Args& a) {
                 << results.back().planning_time_ms << " ms\n";
     }
     std::cout << compare_table(results);
-    write_compare_files(a.out, world, req, results, name);
+    write_compare_files(a.out, plot_world(world, results), req, results, name);
     // The scenario's own planner (or the objective's default) gives the per-path files.
     const std::string own =
         req.planner.empty() ? std::string(default_planner(req.objective).name) : req.planner;
@@ -101,7 +101,7 @@ int run_scenario(const Args& a) {
   } else {
     chosen = plan(*world.env, req);
   }
-  write_plan_files(a.out, world, req, chosen, name);
+  write_plan_files(a.out, plot_world(world, {chosen}), req, chosen, name);
   std::cout << chosen.planner << ": " << to_string(chosen.status) << " (" << chosen.reason << ")";
   if (chosen.status == PlanStatus::Found)
     std::cout << "; time " << chosen.metrics.flight_time_s << " s, length "

@@ -540,3 +540,267 @@ server::BundleInfo CityEnvironment::info() const {
 }
 
 }  // namespace helio::app
+
+// ---- CityMissionEnvironment: a city in one tile's topocentric frame ----
+
+namespace helio::app {
+namespace {
+
+/// Largest difference from PROJ of the frame -> CRS fit that routes points to tiles, metres.
+/// A point within it of a square's edge may go to the neighbour, which maps its whole square
+/// too (docs/city.md, "Coverage"), so only routing, never an answer's geometry, depends on it.
+constexpr double kMaxRoutingErrorM = 0.01;
+/// Sample grid of the city-wide routing fit, per axis.
+constexpr int kCitySamples = 13;
+
+/// out = sum_k c_k basis_k(p - centre): the quadratic map of TileConversion, fitted to pairs.
+struct QuadraticMap {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 9, 3> c = Eigen::Matrix<double, 9, 3>::Zero();
+  Eigen::Vector3d operator()(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d d = p - centre;
+    return c.transpose() * basis(d.x(), d.y(), d.z());
+  }
+};
+
+QuadraticMap fit_map(const std::vector<Eigen::Vector3d>& in, const std::vector<Eigen::Vector3d>& out,
+                     const Eigen::Vector3d& centre) {
+  Eigen::MatrixXd a(in.size(), 9), y(in.size(), 3);
+  for (std::size_t r = 0; r < in.size(); ++r) {
+    const Eigen::Vector3d d = in[r] - centre;
+    a.row(static_cast<Eigen::Index>(r)) = basis(d.x(), d.y(), d.z()).transpose();
+    y.row(static_cast<Eigen::Index>(r)) = out[r].transpose();
+  }
+  QuadraticMap m;
+  m.centre = centre;
+  m.c = a.colPivHouseholderQr().solve(y);
+  return m;
+}
+
+/// CRS points over a square (grown by kConversionBorderM) at heights h0 + rel: on the grid
+/// corners (fit) or the offset cell centres (check).
+std::vector<Eigen::Vector3d> crs_samples(const Eigen::AlignedBox2d& square, double h0, int n,
+                                         bool offset, const std::vector<double>& rel) {
+  const Eigen::Vector2d lo = square.min().array() - kConversionBorderM;
+  const Eigen::Vector2d size = square.sizes().array() + 2 * kConversionBorderM;
+  std::vector<Eigen::Vector3d> out;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (const double h : rel) {
+        const double fi = offset ? (i + 0.5) / n : double(i) / (n - 1);
+        const double fj = offset ? (j + 0.5) / n : double(j) / (n - 1);
+        out.emplace_back(lo.x() + fi * size.x(), lo.y() + fj * size.y(), h0 + h);
+      }
+  return out;
+}
+
+const std::vector<double> kFitHeights(std::begin(kFitHeightsRel), std::end(kFitHeightsRel));
+const std::vector<double> kCheckHeights(std::begin(kCheckHeightsRel), std::end(kCheckHeightsRel));
+
+}  // namespace
+
+struct CityMissionEnvironment::Fits {
+  std::string crs;
+  mapping::GeoPoint origin;
+  mutable std::mutex mutex;  // PROJ objects are not thread-safe
+  mapping::Georeference frame;
+  QuadraticMap city_to_crs;                     // routing guess
+  std::vector<QuadraticMap> to_crs, to_tile;    // per tile
+  Fits(const std::string& c, const mapping::GeoPoint& o) : crs(c), origin(o), frame(c, o) {}
+};
+
+namespace {
+
+/// Fits frame -> CRS over `square` and checks it against PROJ; returns the map.
+QuadraticMap fit_to_crs(const mapping::Georeference& frame, const Eigen::AlignedBox2d& square,
+                        double h0, int n, double limit_m, const std::string& what) {
+  const auto fit = crs_samples(square, h0, n, false, kFitHeights);
+  std::vector<Eigen::Vector3d> in;
+  for (const auto& p : fit) in.push_back(frame.to_local(p));
+  const Eigen::Vector3d c = frame.to_local({square.center().x(), square.center().y(), h0});
+  const QuadraticMap m = fit_map(in, fit, c);
+  double err = 0;
+  for (const auto& p : crs_samples(square, h0, n - 1, true, kCheckHeights))
+    err = std::max(err, (m(frame.to_local(p)) - p).norm());
+  if (!(err <= limit_m))
+    throw CrsError(what + ": frame -> CRS conversion is " + std::to_string(err) +
+                   " m from PROJ's (limit " + std::to_string(limit_m) + " m)");
+  return m;
+}
+
+}  // namespace
+
+CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city,
+                                               std::size_t frame_tile,
+                                               std::optional<Eigen::AlignedBox3d> box)
+    : city_(std::move(city)), frame_tile_(frame_tile) {
+  if (!city_) throw RangeError("city mission: no city");
+  const mapping::CityManifest& m = city_->manifest();
+  if (frame_tile_ >= m.tiles.size()) throw RangeError("city mission: frame tile out of range");
+  auto fits = std::make_shared<Fits>(m.crs, m.tiles[frame_tile_].origin);
+  const Eigen::AlignedBox3d cb = city_->bounds();
+  const Eigen::AlignedBox2d city_xy(cb.min().head<2>(), cb.max().head<2>());
+  fits->city_to_crs = fit_to_crs(fits->frame, city_xy, cb.min().z(), kCitySamples,
+                                 kMaxRoutingErrorM * 100, city_->city_dir().string());
+  Eigen::AlignedBox3d b;
+  for (const mapping::CityTile& tile : m.tiles) {
+    const std::string what = "tile " + tile.id;
+    fits->to_crs.push_back(fit_to_crs(fits->frame, tile.bounds, tile.origin.h_m, kFitSamples,
+                                      kMaxRoutingErrorM, what));
+    // Frame -> tile frame: both topocentric, so a rigid map the quadratic holds exactly.
+    const mapping::Georeference tile_geo(m.crs, tile.origin);
+    std::vector<Eigen::Vector3d> in, out;
+    for (const auto& p : crs_samples(tile.bounds, tile.origin.h_m, kFitSamples, false, kFitHeights)) {
+      in.push_back(fits->frame.to_local(p));
+      out.push_back(tile_geo.to_local(p));
+    }
+    fits->to_tile.push_back(fit_map(in, out, fits->to_crs.back().centre));
+    double err = 0;
+    for (const auto& p :
+         crs_samples(tile.bounds, tile.origin.h_m, kCheckSamples, true, kCheckHeights))
+      err = std::max(err, (fits->to_tile.back()(fits->frame.to_local(p)) - tile_geo.to_local(p)).norm());
+    if (!(err <= kMaxConversionErrorM))
+      throw CrsError(what + ": frame -> tile conversion is " + std::to_string(err) +
+                     " m from PROJ's");
+    for (int c = 0; c < 4; ++c)
+      for (const double z : {cb.min().z(), cb.max().z()}) {
+        const Eigen::Vector2d q = tile.bounds.corner(static_cast<Eigen::AlignedBox2d::CornerType>(c));
+        b.extend(fits->frame.to_local({q.x(), q.y(), z}));
+      }
+  }
+  if (box) {
+    b = b.intersection(*box);
+    if (b.isEmpty() || (b.sizes().array() <= 0).any())
+      throw RangeError("city mission: the planning box does not meet the city");
+  }
+  bounds_ = b;
+  fits_ = std::move(fits);
+}
+
+CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city,
+                                               std::size_t frame_tile,
+                                               std::shared_ptr<const Fits> fits,
+                                               const Eigen::AlignedBox3d& bounds)
+    : city_(std::move(city)), frame_tile_(frame_tile), fits_(std::move(fits)), bounds_(bounds) {}
+
+CityMissionEnvironment::~CityMissionEnvironment() = default;
+
+std::shared_ptr<const CityMissionEnvironment> CityMissionEnvironment::with_box(
+    const Eigen::AlignedBox3d& box) const {
+  Eigen::AlignedBox3d b = bounds_.intersection(box);
+  if (b.isEmpty()) b = bounds_;
+  return std::shared_ptr<const CityMissionEnvironment>(
+      new CityMissionEnvironment(city_, frame_tile_, fits_, b));
+}
+
+const mapping::GeoPoint& CityMissionEnvironment::origin() const { return fits_->origin; }
+
+Eigen::Vector3d CityMissionEnvironment::from_crs(const Eigen::Vector3d& crs) const {
+  std::lock_guard lock(fits_->mutex);
+  return fits_->frame.to_local(crs);
+}
+
+CityMissionEnvironment::Routed CityMissionEnvironment::route(const Eigen::Vector3d& p) const {
+  const Eigen::Vector3d guess = fits_->city_to_crs(p);
+  auto tile = city_->tile_at(guess.x(), guess.y());
+  if (!tile) return {kNoTile, p};
+  // Refine with the tile's own fit; move at most once (the guess is within 10 cm).
+  const Eigen::Vector3d crs = fits_->to_crs[*tile](p);
+  if (const auto t2 = city_->tile_at(crs.x(), crs.y()); t2 != tile) {
+    if (!t2) return {kNoTile, p};
+    tile = t2;
+  }
+  if (*tile == frame_tile_) return {*tile, p};
+  return {*tile, fits_->to_tile[*tile](p)};
+}
+
+std::optional<Eigen::Vector3d> CityMissionEnvironment::to_crs(const Eigen::Vector3d& p) const {
+  const Routed r = route(p);
+  if (r.tile == kNoTile) return std::nullopt;
+  return fits_->to_crs[r.tile](p);
+}
+
+shadow::Occupancy CityMissionEnvironment::occupancy(const Eigen::Vector3d& p) const {
+  const Routed r = route(p);
+  if (r.tile == kNoTile) return shadow::Occupancy::unknown;
+  return city_->tile_environment(r.tile, shadow::UtcTime{})->occupancy(r.local);
+}
+
+double CityMissionEnvironment::clearance(const Eigen::Vector3d& p) const {
+  const Routed r = route(p);
+  if (r.tile == kNoTile) return 0.0;
+  return city_->tile_environment(r.tile, shadow::UtcTime{})->clearance(r.local);
+}
+
+bool CityMissionEnvironment::sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const {
+  const Routed r = route(p);
+  if (r.tile == kNoTile) return false;
+  return city_->tile_environment(r.tile, t)->sunlit(r.local, t);
+}
+
+double CityMissionEnvironment::solar_power(const shadow::Pose& pose, shadow::UtcTime t) const {
+  const Routed r = route(pose.position);
+  if (r.tile == kNoTile) return 0.0;
+  shadow::Pose local = pose;
+  local.position = r.local;
+  return city_->tile_environment(r.tile, t)->solar_power(local, t);
+}
+
+shadow::SunPosition CityMissionEnvironment::sun(shadow::UtcTime t) const {
+  return city_->tile_environment(frame_tile_, t)->sun(t);
+}
+
+namespace {
+
+/// Routed points grouped by tile: f(tile, indices, local points) once per tile met.
+template <class Route, class F>
+void group_by_tile(const std::vector<Eigen::Vector3d>& points, const Route& route, F&& f) {
+  std::vector<std::pair<std::size_t, std::size_t>> order;  // (tile, index)
+  std::vector<Eigen::Vector3d> local(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const auto r = route(points[i]);
+    local[i] = r.local;
+    if (r.tile != kNoTile) order.emplace_back(r.tile, i);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::size_t> idx;
+  std::vector<Eigen::Vector3d> pts;
+  for (std::size_t s = 0; s < order.size();) {
+    std::size_t e = s;
+    idx.clear();
+    pts.clear();
+    for (; e < order.size() && order[e].first == order[s].first; ++e) {
+      idx.push_back(order[e].second);
+      pts.push_back(local[order[e].second]);
+    }
+    f(order[s].first, idx, pts);
+    s = e;
+  }
+}
+
+}  // namespace
+
+std::vector<shadow::Occupancy> CityMissionEnvironment::occupancy_batch(
+    const std::vector<Eigen::Vector3d>& points) const {
+  std::vector<shadow::Occupancy> out(points.size(), shadow::Occupancy::unknown);
+  group_by_tile(points, [this](const Eigen::Vector3d& p) { return route(p); },
+                [&](std::size_t tile, const auto& idx, const auto& pts) {
+                  const auto r = city_->tile_environment(tile, shadow::UtcTime{})->occupancy_batch(pts);
+                  for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+                });
+  return out;
+}
+
+std::vector<bool> CityMissionEnvironment::sunlit_batch(const std::vector<Eigen::Vector3d>& points,
+                                                       shadow::UtcTime t) const {
+  std::vector<bool> out(points.size(), false);
+  group_by_tile(points, [this](const Eigen::Vector3d& p) { return route(p); },
+                [&](std::size_t tile, const auto& idx, const auto& pts) {
+                  const auto r = city_->tile_environment(tile, t)->sunlit_batch(pts, t);
+                  for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+                });
+  return out;
+}
+
+}  // namespace helio::app

@@ -2,11 +2,17 @@
 // for the server, `helio query`, scenarios and quick maps (world.hpp, docs/world.md).
 #include "helio/app/world.hpp"
 
+#include "helio/app/city_environment.hpp"
 #include "helio/mapping/errors.hpp"
+#include "helio/planning/energy_planners.hpp"
+#include "helio/shadow/time.hpp"
 #include "helio/shadow/atlas.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <optional>
+#include <sstream>
 #include <utility>
 
 namespace helio::app {
@@ -91,8 +97,137 @@ World open_world(const WorldSource& source, const WorldUse& use) {
   return w;
 }
 
+namespace {
+
+/// A mission point of a tiled-city scene in the city's CRS; InputError naming the field for
+/// local metres (the planning frame is chosen from the start, the user cannot know it) and for
+/// a point in no tile.
+Eigen::Vector3d city_point(const planning::ScenarioPoint& p, const CityEnvironment& city,
+                           const std::string& where) {
+  const std::string& crs = city.manifest().crs;
+  if (p.local)
+    throw InputError(where + ": local metres [x, y, z] are not a position in a tiled city; give "
+                     "{\"crs\": [easting, northing, height]} (" + crs +
+                     ") or {\"lat\", \"lon\", \"h\"} (WGS 84)");
+  Eigen::Vector3d q;
+  if (p.crs) {
+    q = *p.crs;
+  } else {
+    try {
+      q = city.from_wgs84({p.geo->lat_deg, p.geo->lon_deg, p.geo->h_m});
+    } catch (const Error& e) {
+      throw InputError(where + ": " + e.what());
+    }
+  }
+  if (!city.tile_at(q.x(), q.y())) {
+    const Eigen::AlignedBox3d b = city.bounds();
+    std::ostringstream os;
+    os.precision(10);
+    os << where << ": (" << q.x() << ", " << q.y() << ") in " << crs << " is in no tile of the city "
+       << city.city_dir().string() << " (its tiles lie in x " << b.min().x() << " .. " << b.max().x()
+       << ", y " << b.min().y() << " .. " << b.max().y() << ")";
+    throw InputError(os.str());
+  }
+  return q;
+}
+
+/// A flight on a city atlas must stay in the atlas's time range (its first slot - step/2 to
+/// its last slot + step/2): outside it shadows would silently come from the exact shadow tree
+/// of one tile unit at a time (slow) or be missing. The flight considered lasts the horizon:
+/// planning.max_flight_time_s, else what the battery allows (derived_horizon_s) when that is
+/// finite, else only the departure is checked.
+void check_atlas_time(const planning::MissionScenario& s, const CityEnvironment& city) {
+  const auto& atlas = city.atlas_manifest();
+  if (!atlas || atlas->slot_times.empty() || s.fixed_sun_enu || !s.departure_given) return;
+  const double half = 0.5 * atlas->step_s;
+  const double t0 = atlas->slot_times.front().unix_s - half;
+  const double t1 = atlas->slot_times.back().unix_s + half;
+  const double dep = s.request.departure.unix_s;
+  double horizon = s.request.limits.max_flight_time_s;
+  if (!(horizon > 0)) horizon = planning::derived_horizon_s(s.request.vehicle);
+  if (!std::isfinite(horizon)) horizon = 0;  // no bound known: the departure only
+  if (dep >= t0 && dep + horizon <= t1) return;
+  std::ostringstream os;
+  os << s.file << ": mission.departure: the flight from "
+     << shadow::format_iso8601(s.request.departure) << " for up to " << horizon
+     << " s (planning.max_flight_time_s, else the battery's horizon) leaves the city atlas's "
+        "time range "
+     << shadow::format_iso8601(shadow::UtcTime{t0}) << " .. "
+     << shadow::format_iso8601(shadow::UtcTime{t1})
+     << "; depart inside it, shorten planning.max_flight_time_s, or build the atlas for the "
+        "flight's hours";
+  throw InputError(os.str());
+}
+
+/// A scenario on a tiled city: the CityEnvironment, seen from the frame of the start's tile
+/// (CityMissionEnvironment), restricted to the box of start and goal grown by city.margin_m.
+planning::ScenarioWorld load_city_world(const planning::MissionScenario& s) {
+  const planning::CitySource& c = *s.city;
+  if (!fs::exists(c.city / mapping::kCityManifestFile))
+    throw InputError(s.file + ": field 'city.city': no city at " + c.city.string() + " (no " +
+                     mapping::kCityManifestFile + "; create it with `helio import SOURCES " +
+                     "--tile-size N --out " + c.city.string() + "`)");
+  CityEnvironmentOptions o;
+  o.shadow_mode = c.shadow_mode;
+  if (s.departure_given) o.use.departure = s.request.departure;
+  o.use.fixed_sun_enu = s.fixed_sun_enu;
+  o.use.solar = s.solar;
+  std::shared_ptr<const CityEnvironment> city;
+  try {
+    city = std::make_shared<const CityEnvironment>(c.city, c.atlas, o);
+  } catch (const Error& e) {
+    throw InputError(s.file + ": field 'city': " + e.what());
+  }
+  check_atlas_time(s, *city);
+  const Eigen::Vector3d start = city_point(s.start, *city, s.file + ": mission.start");
+  const Eigen::Vector3d goal = city_point(s.goal, *city, s.file + ": mission.goal");
+  const std::size_t frame = *city->tile_at(start.x(), start.y());
+  auto env = std::make_shared<const CityMissionEnvironment>(city, frame);
+  if (c.margin_m) {
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    Eigen::AlignedBox3d b;
+    b.extend(env->from_crs(start));
+    b.extend(env->from_crs(goal));
+    b.min() -= Eigen::Vector3d(*c.margin_m, *c.margin_m, 0);
+    b.max() += Eigen::Vector3d(*c.margin_m, *c.margin_m, 0);
+    b.min().z() = -kInf;
+    b.max().z() = kInf;
+    env = env->with_box(b);
+  }
+  planning::ScenarioWorld w;
+  w.env = env;
+  w.origin = env->origin();
+  w.crs = city->manifest().crs;
+  w.note = "city " + c.city.string() + " (" + std::to_string(city->manifest().tiles.size()) +
+           " tiles, " + w.crs + "), planned in the frame of tile " +
+           city->manifest().tiles[frame].id;
+  if (!c.atlas.empty()) w.note += " with atlas " + c.atlas.string();
+  return w;
+}
+
+}  // namespace
+
+planning::ScenarioWorld plot_world(const planning::ScenarioWorld& world,
+                                   const std::vector<planning::PlanResult>& results,
+                                   double margin_m) {
+  const auto* city = dynamic_cast<const CityMissionEnvironment*>(world.env.get());
+  if (!city) return world;
+  Eigen::AlignedBox3d b;
+  for (const auto& r : results)
+    for (const auto& wp : r.path) b.extend(wp.position);
+  if (b.isEmpty()) return world;
+  b.min() -= Eigen::Vector3d(margin_m, margin_m, 0);
+  b.max() += Eigen::Vector3d(margin_m, margin_m, 0);
+  b.min().z() = -std::numeric_limits<double>::infinity();
+  b.max().z() = std::numeric_limits<double>::infinity();
+  planning::ScenarioWorld w = world;
+  w.env = city->with_box(b);
+  return w;
+}
+
 planning::ScenarioWorld load_world(const planning::MissionScenario& s) {
   if (s.prisms) return planning::prism_world(*s.prisms);
+  if (!s.city->city.empty()) return load_city_world(s);
   const planning::CitySource& c = *s.city;
   // The scenario's own messages name the file and the field.
   const bool has_bundle = !c.bundle.empty() && fs::exists(c.bundle / "metadata.json");

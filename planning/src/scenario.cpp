@@ -42,8 +42,16 @@ ScenarioPoint read_point(const JsonReader& parent, std::string_view key) {
     return p;
   }
   if (!j.is_object())
-    parent.input_error(key, "must be [x, y, z] (local metres) or {\"lat\", \"lon\", \"h\"}");
-  const JsonReader r = parent.object(key, {"lat", "lon", "h"});
+    parent.input_error(key,
+                       "must be [x, y, z] (local metres), {\"lat\", \"lon\", \"h\"} or "
+                       "{\"crs\": [easting, northing, height]}");
+  const JsonReader r = parent.object(key, {"lat", "lon", "h", "crs"});
+  if (r.has("crs")) {
+    if (r.has("lat") || r.has("lon") || r.has("h"))
+      r.input_error("crs", "give either 'crs' or 'lat'/'lon'/'h', not both");
+    p.crs = json_vec3(r.require("crs"), r.source(), r.path_of("crs"));
+    return p;
+  }
   mapping::GeoPoint g;
   r.require("lat");
   r.require("lon");
@@ -82,16 +90,27 @@ CitySource read_city(const JsonReader& root, const fs::path& base_dir) {
     return cs;
   }
   if (!c.is_object()) root.input_error("city", "must be a bundle path or an object");
-  const JsonReader r =
-      root.object("city", {"bundle", "import", "resolution", "atlas", "shadow_mode"});
+  const JsonReader r = root.object(
+      "city", {"city", "margin_m", "bundle", "import", "resolution", "atlas", "shadow_mode"});
   std::string text;
+  if (r.read("city", text)) {
+    cs.city = resolve(base_dir, text);
+    for (const char* k : {"bundle", "import", "resolution"})
+      if (r.has(k)) r.input_error(k, "is for a single bundle; 'city' names a tiled city");
+  }
+  double margin = 0;
+  if (r.read("margin_m", margin, JsonRange::positive())) {
+    if (cs.city.empty()) r.input_error("margin_m", "needs a tiled city ('city')");
+    cs.margin_m = margin;
+  }
   if (r.read("bundle", text)) cs.bundle = resolve(base_dir, text);
   if (r.read("import", text)) cs.import_file = resolve(base_dir, text);
   if (r.read("atlas", text)) cs.atlas = resolve(base_dir, text);
   r.read("resolution", cs.import_resolution_m, kImportResolutionM);
   r.read_choice("shadow_mode", cs.shadow_mode,
                 {{"atlas", shadow::ShadowMode::atlas}, {"exact", shadow::ShadowMode::exact}});
-  if (cs.bundle.empty() && cs.import_file.empty()) r.input_error("", "needs 'bundle' or 'import'");
+  if (cs.city.empty() && cs.bundle.empty() && cs.import_file.empty())
+    r.input_error("", "needs 'city', 'bundle' or 'import'");
   return cs;
 }
 
@@ -268,6 +287,12 @@ PlanRequest make_request(const MissionScenario& s, const ScenarioWorld& w) {
   std::optional<mapping::Georeference> geo;
   auto resolve_point = [&](const ScenarioPoint& p, const std::string& field) -> Eigen::Vector3d {
     if (p.local) return *p.local;
+    if (p.crs) {
+      if (w.crs.empty() || !w.origin)
+        throw RangeError(s.file + ": " + field +
+                         ": 'crs' positions need a tiled city scene ('city': {\"city\": DIR})");
+      return mapping::Georeference(w.crs, *w.origin).to_local(*p.crs);
+    }
     if (!w.origin)
       throw RangeError(s.file + ": " + field +
                        ": is geographic but the scene has no georeference (give local metres)");

@@ -21,6 +21,10 @@ using nlohmann::json;
 Eigen::Vector3d local_point(const planning::ScenarioPoint& p, const CityServices& services,
                             const char* field) {
   if (p.local) return *p.local;
+  if (p.crs)
+    invalid(std::string("params.") + field +
+            ": 'crs' positions are for scenarios on a tiled city (give local metres or "
+            "{\"lat\", \"lon\", \"h\"})");
   if (!services.bundle)
     invalid(std::string("params.") + field +
             ": geographic, but the server has no georeference (give local metres)");

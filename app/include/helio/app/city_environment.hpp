@@ -115,6 +115,8 @@ class CityEnvironment final : public shadow::Environment {
                                         shadow::UtcTime t) const override;
 
   const mapping::CityManifest& manifest() const { return city_; }
+  /// The city atlas's manifest, if the city was opened with one.
+  const std::optional<shadow::CityAtlasManifest>& atlas_manifest() const { return atlas_; }
   const std::filesystem::path& city_dir() const { return city_dir_; }
   /// Index into manifest().tiles of the tile whose square holds (x, y), if any.
   std::optional<std::size_t> tile_at(double x, double y) const;
@@ -168,6 +170,67 @@ class CityEnvironment final : public shadow::Environment {
   mutable std::vector<std::unique_ptr<Slot>> slots_;
   mutable std::list<std::size_t> lru_;  // front: most recently used, tiles held by the cache
   mutable std::size_t live_ = 0, opening_ = 0, peak_ = 0, opens_ = 0;
+};
+
+/// A city seen from the topocentric (east-north-up) frame of one of its tiles, the frame
+/// missions across a city are planned in (docs/city.md, "Planning on a city"): lattice lengths,
+/// the altitude band and the energy model need true metres, and a projected CRS is off by its
+/// scale factor (2.5e-4 in Berlin's EPSG:25833) and its heights are not along the frame's up.
+///
+/// A point p of the frame goes to the tile whose square holds its CRS position (a quadratic
+/// frame -> CRS fit per tile, found through a fit over the whole city and refined once), and is
+/// answered by that tile's LocalEnvironment at frame -> tile(p): an exact rigid map between
+/// two topocentric frames, fitted to PROJ per tile. In the frame tile itself p is used as is,
+/// so a mission inside the frame tile's square sees exactly what the tile's bundle answers.
+/// Pose orientations are not turned between frames (the frames of tiles 6 km apart differ by
+/// 1e-3 rad). bounds(): the box of the tiles' squares in the frame (corners at the city's
+/// lowest and highest heights), intersected with `box` when given (the planning box).
+class CityMissionEnvironment final : public shadow::Environment {
+ public:
+  /// Fits every tile's conversion (PROJ, about 0.3 ms a tile); throws CrsError when a fit is
+  /// farther than kMaxConversionErrorM (frame -> tile) or 1 cm (frame -> CRS) from PROJ's,
+  /// RangeError for a frame tile out of range or a box that misses the city.
+  CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city, std::size_t frame_tile,
+                         std::optional<Eigen::AlignedBox3d> box = std::nullopt);
+  ~CityMissionEnvironment() override;
+
+  Eigen::AlignedBox3d bounds() const override { return bounds_; }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override;
+  double clearance(const Eigen::Vector3d& p) const override;
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override;
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override;
+  /// The frame tile's sun (direction in the frame).
+  shadow::SunPosition sun(shadow::UtcTime t) const override;
+  std::vector<shadow::Occupancy> occupancy_batch(
+      const std::vector<Eigen::Vector3d>& points) const override;
+  std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& points,
+                                 shadow::UtcTime t) const override;
+
+  const CityEnvironment& city() const { return *city_; }
+  std::size_t frame_tile() const { return frame_tile_; }
+  /// The frame's origin (the frame tile's origin).
+  const mapping::GeoPoint& origin() const;
+  /// City CRS -> frame (PROJ).
+  Eigen::Vector3d from_crs(const Eigen::Vector3d& crs) const;
+  /// Frame -> city CRS (the fits, within 1 cm of PROJ); nullopt outside every tile.
+  std::optional<Eigen::Vector3d> to_crs(const Eigen::Vector3d& p) const;
+  /// The same city and frame with another planning box (e.g. for plots around a path).
+  std::shared_ptr<const CityMissionEnvironment> with_box(const Eigen::AlignedBox3d& box) const;
+
+ private:
+  struct Fits;
+  struct Routed {
+    std::size_t tile;  // npos: in no tile
+    Eigen::Vector3d local;
+  };
+  Routed route(const Eigen::Vector3d& p) const;
+  CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city, std::size_t frame_tile,
+                         std::shared_ptr<const Fits> fits, const Eigen::AlignedBox3d& bounds);
+
+  std::shared_ptr<const CityEnvironment> city_;
+  std::size_t frame_tile_ = 0;
+  std::shared_ptr<const Fits> fits_;
+  Eigen::AlignedBox3d bounds_;
 };
 
 }  // namespace helio::app

@@ -28,6 +28,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace helio::app {
 
@@ -89,6 +90,22 @@ World open_world(const WorldSource& source, const WorldUse& use = {});
 /// A scenario's world: planning::prism_world for prism scenes, else open_world with the
 /// scenario's city (WorldSource from "city"), departure, fixed sun, solar model and the
 /// vehicle's altitude band. Throws InputError naming the scenario file and the field.
+///
+/// A tiled city ("city": {"city": DIR}, docs/city.md "Planning on a city"): a CityEnvironment
+/// over DIR (and its city atlas), seen from the frame of the tile holding the start
+/// (CityMissionEnvironment; ScenarioWorld::origin is that tile's origin, ::crs the city's);
+/// start and goal must be {"crs": ...} or WGS 84 points in a tile of the city (InputError
+/// naming the field otherwise); with city.margin_m the planning box is the box of start and
+/// goal grown by it horizontally, else the whole city.
 planning::ScenarioWorld load_world(const planning::MissionScenario& scenario);
+
+/// Margin of the plots of a mission across a tiled city around its paths, metres.
+inline constexpr double kCityPlotMarginM = 100.0;
+/// The world for a scenario's plots: on a tiled city, restricted to the box of the results'
+/// paths grown by margin_m horizontally (plots sample their world's whole bounds, which on a
+/// city would open every tile); any other world as is.
+planning::ScenarioWorld plot_world(const planning::ScenarioWorld& world,
+                                   const std::vector<planning::PlanResult>& results,
+                                   double margin_m = kCityPlotMarginM);
 
 }  // namespace helio::app

@@ -25,19 +25,25 @@
 
 namespace helio::planning {
 
-/// A city given by a bundle directory and/or a city file imported in memory.
+/// A city given by a bundle directory and/or a city file imported in memory, or a tiled city
+/// (a directory of tile bundles, docs/city.md; then bundle and import_file are empty).
 struct CitySource {
+  std::filesystem::path city;         ///< Tiled city directory (resolved); empty: none.
+  /// Tiled city: plan only inside the box of start and goal grown by this horizontally, metres.
+  std::optional<double> margin_m;
   std::filesystem::path bundle;       ///< Bundle directory (resolved); empty: none.
   std::filesystem::path import_file;  ///< City file to import when `bundle` does not exist.
   double import_resolution_m = 2.0;   ///< Voxel size of the in-memory import, metres.
-  std::filesystem::path atlas;        ///< Shadow atlas file (resolved); empty: none.
+  std::filesystem::path atlas;        ///< Shadow atlas file or city atlas dir; empty: none.
   shadow::ShadowMode shadow_mode = shadow::ShadowMode::atlas;
 };
 
-/// A mission position: local ENU metres, or geographic (degrees; height in the city's datum).
+/// A mission position: local ENU metres, geographic (degrees; height in the city's datum), or
+/// a tiled city's CRS ({"crs": [easting, northing, height]}, metres).
 struct ScenarioPoint {
   std::optional<Eigen::Vector3d> local;
   std::optional<mapping::GeoPoint> geo;
+  std::optional<Eigen::Vector3d> crs;
 };
 
 /// A parsed scenario file. Paths in it are relative to the file's directory.
@@ -70,6 +76,7 @@ struct ScenarioWorld {
   std::optional<PrismSceneConfig> prisms;             ///< Synthetic scene, for plots.
   std::shared_ptr<const mapping::CityBundle> bundle;  ///< City scene (mesh for plots).
   std::optional<mapping::GeoPoint> origin;  ///< Georeference of local (0,0,0); none: synthetic.
+  std::string crs;  ///< CRS of {"crs": ...} mission points (a tiled city's); empty: none.
   std::string note;                         ///< Where the world came from (for humans).
 };
 

@@ -1,0 +1,415 @@
+// Missions across a tiled city (CityMissionEnvironment, app::load_world on "city": {"city": DIR},
+// docs/city.md "Planning on a city") on a real city: two Berlin LoD2 files as 500 m tiles at
+// 4 m voxels with a city atlas (city_atlas_fixture.hpp). Truths: the frame tile's own bundle
+// and atlas unit opened here as a single-bundle LocalEnvironment (the mission planned on one
+// bundle), and PROJ through mapping::Georeference for points in other tiles.
+#include "app/city_atlas_fixture.hpp"
+
+#include "helio/app/city_environment.hpp"
+#include "helio/app/world.hpp"
+#include "helio/mapping/errors.hpp"
+#include "helio/planning/plan.hpp"
+#include "helio/planning/scenario.hpp"
+#include "helio/shadow/local_environment.hpp"
+#include "support/cli.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <random>
+
+namespace helio::app {
+namespace {
+
+namespace fs = std::filesystem;
+using test::city_atlas_fixture;
+using test::CityAtlasFixture;
+
+/// 2026-06-21T08:30Z: in the first atlas unit (slots 08:00 and 10:00, answering 07:00..11:00).
+constexpr double kDepartureUnixS = test::kFixtureStartUnixS + 1800;
+
+WorldUse mission_use() {
+  WorldUse use;
+  use.departure = shadow::UtcTime{kDepartureUnixS};
+  return use;
+}
+
+std::shared_ptr<const CityEnvironment> open_city(const CityAtlasFixture& f) {
+  CityEnvironmentOptions o;
+  o.use = mission_use();
+  return std::make_shared<const CityEnvironment>(f.city, f.atlas, o);
+}
+
+/// The tile owning the most buildings (the frame of the single-tile missions).
+std::size_t busiest_tile(const mapping::CityManifest& m) {
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < m.tiles.size(); ++i)
+    if (m.tiles[i].buildings > m.tiles[best].buildings) best = i;
+  return best;
+}
+
+/// A LocalEnvironment seen through a smaller box: the single bundle planned on the same box.
+class BoxedEnvironment final : public shadow::Environment {
+ public:
+  BoxedEnvironment(const shadow::Environment& env, const Eigen::AlignedBox3d& box)
+      : env_(env), box_(env.bounds().intersection(box)) {}
+  Eigen::AlignedBox3d bounds() const override { return box_; }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return env_.occupancy(p); }
+  double clearance(const Eigen::Vector3d& p) const override { return env_.clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return env_.sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return env_.solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return env_.sun(t); }
+
+ private:
+  const shadow::Environment& env_;
+  Eigen::AlignedBox3d box_;
+};
+
+planning::PlanRequest mission_request(const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
+                                      const std::string& planner) {
+  planning::PlanRequest r;
+  r.start = start;
+  r.goal = goal;
+  r.departure = shadow::UtcTime{kDepartureUnixS};
+  r.vehicle.z_min_m = 8;
+  r.vehicle.z_max_m = 48;
+  r.vehicle.battery_capacity_j = 50'000;
+  r.resolution_m = 4;
+  r.planner = planner;
+  r.time_model = planning::TimeModel::Static;
+  return r;
+}
+
+void expect_same_mission(const planning::PlanResult& city, const planning::PlanResult& bundle) {
+  ASSERT_EQ(city.status, planning::PlanStatus::Found) << city.reason;
+  ASSERT_EQ(bundle.status, planning::PlanStatus::Found) << bundle.reason;
+  const auto rel = [](double a, double b) { return std::abs(a - b) / std::max(1.0, std::abs(b)); };
+  EXPECT_LE(rel(city.metrics.path_length_m, bundle.metrics.path_length_m), 1e-9);
+  EXPECT_LE(rel(city.metrics.net_energy_j, bundle.metrics.net_energy_j), 1e-9);
+  EXPECT_LE(rel(city.metrics.time_in_shadow_s, bundle.metrics.time_in_shadow_s), 1e-9);
+  EXPECT_EQ(city.metrics.feasible, bundle.metrics.feasible);
+  ASSERT_EQ(city.path.size(), bundle.path.size());
+  for (std::size_t i = 0; i < city.path.size(); ++i)
+    EXPECT_LE((city.path[i].position - bundle.path[i].position).norm(), 1e-9);
+}
+
+// The frame tile's square in its own frame is about [-250, 250]^2; the planning box keeps 10 m
+// from its edges, so every lattice node is in that tile. Both lattices are laid over the same
+// box (its min is their common corner), so their nodes coincide.
+TEST(CityMission, InsideTheFrameTileEqualsTheMissionOnItsBundle) {
+  const auto& f = city_atlas_fixture();
+  const std::size_t frame = busiest_tile(f.manifest);
+  const mapping::CityTile& tile = f.manifest.tiles[frame];
+  const Eigen::AlignedBox3d box(Eigen::Vector3d(-238, -238, -50), Eigen::Vector3d(238, 238, 300));
+  const CityMissionEnvironment city(open_city(f), frame, box);
+
+  auto bundle = std::make_shared<mapping::CityBundle>(mapping::load_bundle(f.city / tile.file));
+  const shadow::CityAtlasUnit* unit = nullptr;
+  for (const auto& u : f.atlas_manifest.units)
+    if (u.tile_id == tile.id && u.first_slot == 0) unit = &u;
+  ASSERT_NE(unit, nullptr);
+  auto atlas = shadow::Atlas::open(f.atlas / unit->file);
+  const auto o = environment_options(bundle->occupancy->bounds(), &atlas, mission_use(),
+                                     shadow::ShadowMode::atlas);
+  const shadow::LocalEnvironment local(bundle, o, std::move(atlas));
+  const BoxedEnvironment single(local, box);
+  ASSERT_TRUE(city.bounds().min().head<2>().isApprox(single.bounds().min().head<2>(), 0));
+
+  // Corner to corner of the box, and a shorter diagonal through the buildings.
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> missions{
+      {{-230, -230, 20}, {230, 230, 20}}, {{-200, 150, 12}, {180, -120, 40}}};
+  for (const auto& [s, g] : missions)
+    for (const char* planner : {"astar", "energy_optimal"}) {
+      SCOPED_TRACE(std::string(planner));
+      const auto req = mission_request(s, g, planner);
+      expect_same_mission(planning::plan(city, req), planning::plan(single, req));
+    }
+}
+
+/// A frame point in the tile that owns it by PROJ (frame -> WGS 84 -> CRS), and its position
+/// in that tile's frame; nullopt outside the city.
+struct ProjPoint {
+  std::size_t tile;
+  Eigen::Vector3d local;
+};
+std::optional<ProjPoint> by_proj(const CityAtlasFixture& f, const CityEnvironment& city,
+                                 const mapping::GeoPoint& frame, const Eigen::Vector3d& p) {
+  const mapping::Georeference geo("EPSG:4326", frame);
+  const mapping::GeoPoint g = geo.local_to_geographic(p);
+  const Eigen::Vector3d crs = city.from_wgs84({g.lat_deg, g.lon_deg, g.h_m});
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
+    const auto& b = f.manifest.tiles[i].bounds;
+    if (crs.x() >= b.min().x() && crs.x() < b.max().x() && crs.y() >= b.min().y() &&
+        crs.y() < b.max().y())
+      return ProjPoint{i, mapping::Georeference(f.manifest.crs, f.manifest.tiles[i].origin)
+                              .to_local(crs)};
+  }
+  return std::nullopt;
+}
+
+TEST(CityMission, AcrossTilesEveryAnswerIsTheOwningTilesAtTheProjPosition) {
+  const auto& f = city_atlas_fixture();
+  const auto city = open_city(f);
+  const std::size_t frame = busiest_tile(f.manifest);
+  const CityMissionEnvironment env(city, frame);
+  std::vector<std::shared_ptr<const shadow::LocalEnvironment>> tiles;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i)
+    tiles.push_back(city->tile_environment(i, shadow::UtcTime{kDepartureUnixS}));
+  std::mt19937_64 rng(11);
+  const Eigen::AlignedBox3d b = env.bounds();
+  std::uniform_real_distribution<double> ux(b.min().x(), b.max().x()), uy(b.min().y(), b.max().y()),
+      uz(-5, 60);
+  std::size_t compared = 0, other_tiles = 0, occupied = 0;
+  const shadow::UtcTime t{kDepartureUnixS};
+  for (int k = 0; k < 3000; ++k) {
+    const Eigen::Vector3d p(ux(rng), uy(rng), uz(rng));
+    const auto truth = by_proj(f, *city, f.manifest.tiles[frame].origin, p);
+    if (!truth) {
+      EXPECT_EQ(env.occupancy(p), shadow::Occupancy::unknown);
+      continue;
+    }
+    // Skip points within 1 mm of a voxel face or a shadow-cell edge (the fits are within 1 mm).
+    const auto& te = *tiles[truth->tile];
+    bool stable = true;
+    for (int a = 0; a < 3 && stable; ++a)
+      for (const double d : {-1e-3, 1e-3}) {
+        Eigen::Vector3d q = truth->local;
+        q[a] += d;
+        stable = stable && te.occupancy(q) == te.occupancy(truth->local) &&
+                 te.sunlit(q, t) == te.sunlit(truth->local, t);
+      }
+    if (!stable) continue;
+    ++compared;
+    other_tiles += truth->tile != frame;
+    occupied += te.occupancy(truth->local) == shadow::Occupancy::occupied;
+    EXPECT_EQ(env.occupancy(p), te.occupancy(truth->local)) << p.transpose();
+    EXPECT_EQ(env.sunlit(p, t), te.sunlit(truth->local, t)) << p.transpose();
+    const auto crs = env.to_crs(p);
+    ASSERT_TRUE(crs);
+  }
+  EXPECT_GT(compared, 2000u);
+  EXPECT_GT(other_tiles, 1000u);
+  EXPECT_GT(occupied, 20u);
+}
+
+// A long flight (about 20 minutes at 1 m/s) across the city, departing 10:50, ten minutes
+// before the atlas's second unit takes over (11:00): the search freezes the sun at departure
+// (TimeModel::Static), and plan() evaluates the path at the times the vehicle is there. Truth:
+// each waypoint's sunlit from the atlas unit the test picks itself for its time, opened here
+// from the unit's file, at the PROJ position in the owning tile.
+TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
+  const auto& f = city_atlas_fixture();
+  const auto city = open_city(f);
+  std::size_t sw = 0, ne = 0;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
+    const auto& c = f.manifest.tiles[i].bounds.min();
+    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
+    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
+  }
+  const CityMissionEnvironment env(city, sw);
+  const auto to_frame = [&](std::size_t t) {
+    const auto& tile = f.manifest.tiles[t];
+    return env.from_crs({tile.bounds.center().x(), tile.bounds.center().y(), tile.origin.h_m + 9});
+  };
+  const double departure = test::kFixtureStartUnixS + 2 * 3600 + 50 * 60;  // 10:50
+  auto req = mission_request(to_frame(sw), to_frame(ne), "astar");
+  req.departure = shadow::UtcTime{departure};
+  req.vehicle.speed_mps = 1.0;
+  req.vehicle.battery_capacity_j = 200'000;
+  const planning::PlanResult r = planning::plan(env, req);
+  ASSERT_EQ(r.status, planning::PlanStatus::Found) << r.reason;
+  EXPECT_GT(r.metrics.flight_time_s, 15 * 60.0);
+
+  std::map<std::pair<std::size_t, std::size_t>, std::unique_ptr<shadow::LocalEnvironment>> units;
+  const auto unit_env = [&](std::size_t tile, double t) -> const shadow::LocalEnvironment& {
+    const auto& am = f.atlas_manifest;
+    for (std::size_t u = 0; u < am.units.size(); ++u) {
+      const auto& unit = am.units[u];
+      const double t0 = am.slot_times[unit.first_slot].unix_s - am.step_s / 2;
+      const double t1 = am.slot_times[unit.first_slot + unit.slot_count - 1].unix_s + am.step_s / 2;
+      if (unit.tile_id != f.manifest.tiles[tile].id || t < t0 || t > t1) continue;
+      auto& e = units[{tile, u}];
+      if (!e) {
+        auto bundle = std::make_shared<mapping::CityBundle>(
+            mapping::load_bundle(f.city / f.manifest.tiles[tile].file));
+        auto atlas = shadow::Atlas::open(f.atlas / unit.file);
+        const auto o = environment_options(bundle->occupancy->bounds(), &atlas, mission_use(),
+                                           shadow::ShadowMode::atlas);
+        e = std::make_unique<shadow::LocalEnvironment>(bundle, o, std::move(atlas));
+      }
+      return *e;
+    }
+    throw std::runtime_error("no unit for the time");
+  };
+  std::size_t after_switch = 0, differs_from_departure = 0;
+  for (const auto& w : r.path) {
+    const auto truth = by_proj(f, *city, f.manifest.tiles[sw].origin, w.position);
+    ASSERT_TRUE(truth);
+    const double t = departure + w.time_s;
+    const bool lit = unit_env(truth->tile, t).sunlit(truth->local, shadow::UtcTime{t});
+    EXPECT_EQ(w.sunlit, lit) << "at " << w.time_s << " s, " << w.position.transpose();
+    after_switch += t > test::kFixtureStartUnixS + 3 * 3600;
+    differs_from_departure +=
+        lit != unit_env(truth->tile, departure).sunlit(truth->local, shadow::UtcTime{departure});
+  }
+  std::cout << r.path.size() << " waypoints, " << after_switch << " after 11:00, "
+            << differs_from_departure << " lit otherwise at departure\n";
+  EXPECT_GT(after_switch, 0u);
+  EXPECT_GT(differs_from_departure, 0u);  // the times matter: evaluating at departure fails
+}
+
+/// A scenario file on the fixture city; `start`/`goal` as JSON.
+fs::path write_scenario(const fs::path& dir, const std::string& name, const nlohmann::json& city,
+                        const nlohmann::json& start, const nlohmann::json& goal,
+                        const std::string& planner = "astar",
+                        const std::string& departure = "2026-06-21T08:30:00Z",
+                        double max_flight_time_s = 0) {
+  nlohmann::json s{{"name", name},
+                   {"city", city},
+                   {"vehicle",
+                    {{"z_min_m", 8}, {"z_max_m", 48}, {"battery_capacity_j", 50000}}},
+                   {"planning", {{"resolution_m", 4}, {"planner", planner}}},
+                   {"mission",
+                    {{"start", start}, {"goal", goal}, {"departure", departure}}}};
+  if (max_flight_time_s > 0) s["planning"]["max_flight_time_s"] = max_flight_time_s;
+  const fs::path file = dir / (name + ".json");
+  std::ofstream(file) << s.dump(2);
+  return file;
+}
+
+/// CRS points of the city: the centre of a tile's square at the tile's ground + dz.
+nlohmann::json crs_at(const mapping::CityTile& t, double dx, double dy, double dz) {
+  const Eigen::Vector2d c = t.bounds.center();
+  return {{"crs", {c.x() + dx, c.y() + dy, t.origin.h_m + dz}}};
+}
+
+TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
+  const auto& f = city_atlas_fixture();
+  helio::test::TempDir dir("helio_city_mission_");
+  // From the south-west tile's centre to the north-east tile's, 150 m of margin.
+  std::size_t sw = 0, ne = 0;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
+    const auto& c = f.manifest.tiles[i].bounds.min();
+    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
+    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
+  }
+  ASSERT_NE(sw, ne);
+  const nlohmann::json city{{"city", f.city.string()}, {"atlas", f.atlas.string()},
+                            {"margin_m", 150}};
+  const auto& ts = f.manifest.tiles[sw];
+  const auto& tg = f.manifest.tiles[ne];
+  const fs::path file = write_scenario(dir.path(), "across", city, crs_at(ts, 10, 10, 30),
+                                       crs_at(tg, -10, -10, 30));
+  const auto sc = planning::load_mission_scenario(file);
+  const auto world = load_world(sc);
+  ASSERT_TRUE(world.origin);
+  EXPECT_DOUBLE_EQ(world.origin->lat_deg, ts.origin.lat_deg);
+  const planning::PlanRequest req = make_request(sc, world);
+  // The start tile's frame has its origin at the square's centre, turned from the CRS's grid
+  // by the meridian convergence and scaled by the projection's scale factor (< 1e-3 here).
+  EXPECT_NEAR(req.start.head<2>().norm(), std::sqrt(200.0), 0.015);
+  EXPECT_NEAR(req.start.z(), 30, 0.05);
+  const auto* env = dynamic_cast<const CityMissionEnvironment*>(world.env.get());
+  ASSERT_NE(env, nullptr);
+  // The planning box: start and goal grown by 150 m.
+  EXPECT_NEAR(env->bounds().min().x(), std::min(req.start.x(), req.goal.x()) - 150, 1e-9);
+  EXPECT_NEAR(env->bounds().max().y(), std::max(req.start.y(), req.goal.y()) + 150, 1e-9);
+  const planning::PlanResult r = planning::plan(*world.env, req);
+  ASSERT_EQ(r.status, planning::PlanStatus::Found) << r.reason;
+  EXPECT_GE(r.metrics.path_length_m, (req.goal - req.start).norm() - 8);
+  // Every waypoint is free in the tile that owns it by PROJ.
+  const auto cityenv = open_city(f);
+  for (const auto& w : r.path) {
+    const auto truth = by_proj(f, *cityenv, ts.origin, w.position);
+    ASSERT_TRUE(truth);
+    EXPECT_NE(cityenv->tile_environment(truth->tile, shadow::UtcTime{})->occupancy(truth->local),
+              shadow::Occupancy::occupied);
+  }
+
+  // Through the program: the same mission, summary and path written.
+  const auto run = helio::test::run_cli("plan " + file.string() + " --out " +
+                                        (dir.path() / "out").string());
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  std::ifstream in(dir.path() / "out" / "summary.json");
+  const auto summary = nlohmann::json::parse(in);
+  EXPECT_NEAR(summary["summary"]["path_length_m"].get<double>(), r.metrics.path_length_m, 1e-6);
+}
+
+void expect_input_error(const fs::path& file, const std::string& needle) {
+  try {
+    const auto sc = planning::load_mission_scenario(file);
+    (void)load_world(sc);
+    ADD_FAILURE() << "no error for " << file;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+  }
+}
+
+TEST(CityMission, BadInputIsAClearError) {
+  const auto& f = city_atlas_fixture();
+  helio::test::TempDir dir("helio_city_mission_bad_");
+  const auto& t = f.manifest.tiles.front();
+  const nlohmann::json city{{"city", f.city.string()}};
+  expect_input_error(write_scenario(dir.path(), "nocity", {{"city", (dir.path() / "nope").string()}},
+                                    crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30)),
+                     "field 'city.city': no city at");
+  expect_input_error(write_scenario(dir.path(), "outside", city, crs_at(t, 0, 1e5, 30),
+                                    crs_at(t, 10, 0, 30)),
+                     "mission.start: (");
+  expect_input_error(write_scenario(dir.path(), "goal_outside", city, crs_at(t, 0, 0, 30),
+                                    {{"lat", 10.0}, {"lon", 10.0}, {"h", 0.0}}),
+                     "mission.goal: (");
+  expect_input_error(write_scenario(dir.path(), "local", city, nlohmann::json::array({0, 0, 30}),
+                                    crs_at(t, 10, 0, 30)),
+                     "mission.start: local metres [x, y, z] are not a position in a tiled city");
+  // Long flights on the atlas (slots 08:00 .. 14:00, 2 h apart: it answers 07:00 .. 15:00).
+  const nlohmann::json with_atlas{{"city", f.city.string()}, {"atlas", f.atlas.string()}};
+  expect_input_error(write_scenario(dir.path(), "late", with_atlas, crs_at(t, 0, 0, 30),
+                                    crs_at(t, 10, 0, 30), "astar", "2026-06-21T16:00:00Z", 600),
+                     "mission.departure: the flight from 2026-06-21T16:00:00Z");
+  expect_input_error(write_scenario(dir.path(), "long", with_atlas, crs_at(t, 0, 0, 30),
+                                    crs_at(t, 10, 0, 30), "astar", "2026-06-21T14:30:00Z", 3600),
+                     "leaves the city atlas's time range 2026-06-21T07:00:00Z .. "
+                     "2026-06-21T15:00:00Z");
+  EXPECT_NO_THROW(load_world(planning::load_mission_scenario(
+      write_scenario(dir.path(), "fits", with_atlas, crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30),
+                     "astar", "2026-06-21T14:30:00Z", 1800))));
+  // 'crs' positions on a single bundle: refused by make_request, naming the field.
+  planning::MissionScenario sc;
+  sc.file = "s.json";
+  sc.start.crs = Eigen::Vector3d(1, 2, 3);
+  sc.goal.local = Eigen::Vector3d(1, 2, 3);
+  planning::ScenarioWorld w;
+  w.origin = t.origin;
+  EXPECT_THROW(
+      {
+        try {
+          (void)planning::make_request(sc, w);
+        } catch (const RangeError& e) {
+          EXPECT_NE(std::string(e.what()).find("mission.start: 'crs' positions need a tiled city"),
+                    std::string::npos)
+              << e.what();
+          throw;
+        }
+      },
+      RangeError);
+  // Through the program: non-zero exit, the error named, nothing written.
+  const fs::path bad = write_scenario(dir.path(), "cli_outside", city, crs_at(t, 0, 1e5, 30),
+                                      crs_at(t, 10, 0, 30));
+  const auto run =
+      helio::test::run_cli("plan " + bad.string() + " --out " + (dir.path() / "out").string());
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_NE(run.err.find("is in no tile of the city"), std::string::npos) << run.output;
+  EXPECT_FALSE(fs::exists(dir.path() / "out" / "summary.json"));
+}
+
+}  // namespace
+}  // namespace helio::app
