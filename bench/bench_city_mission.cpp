@@ -7,7 +7,7 @@
 //
 //   build/bench/bench_city_mission --city /tmp/monaco_city [--atlas DIR] [--region 1000]
 //       [--resolution 2] [--band 40,120] [--margin 200] [--departure 2024-06-21T10:00:00Z]
-//       [--planners energy_optimal,astar]
+//       [--planners energy_optimal,astar] [--max-open-tiles 16]
 //
 // Heights: start and goal at the middle of the band above their tile's origin (its ground).
 #include "helio/app/city_environment.hpp"
@@ -16,6 +16,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -33,6 +34,7 @@ using Clock = std::chrono::steady_clock;
 struct Options {
   std::string city, atlas, departure = "2024-06-21T10:00:00Z", planners = "energy_optimal,astar";
   double resolution = 2, z_min = 40, z_max = 120, region = 0, margin = 0;
+  std::size_t max_open_tiles = 16;
 };
 
 double peak_rss_mib() {
@@ -63,6 +65,7 @@ Options parse(int argc, char** argv) {
     else if (k == "--resolution") o.resolution = std::stod(v);
     else if (k == "--region") o.region = std::stod(v);
     else if (k == "--margin") o.margin = std::stod(v);
+    else if (k == "--max-open-tiles") o.max_open_tiles = std::stoul(v);
     else if (k == "--band") {
       const auto b = split(v);
       if (b.size() != 2) throw std::runtime_error("--band: give ZMIN,ZMAX");
@@ -74,6 +77,56 @@ Options parse(int argc, char** argv) {
   }
   if (o.city.empty()) throw std::runtime_error("--city DIR is required");
   return o;
+}
+
+/// An environment seen through a smaller box (the baseline: the frame tile's own
+/// LocalEnvironment over the same planning box, so both lattices have the same nodes).
+class Boxed final : public shadow::Environment {
+ public:
+  Boxed(std::shared_ptr<const shadow::Environment> env, const Eigen::AlignedBox3d& box)
+      : env_(std::move(env)), box_(env_->bounds().intersection(box)) {}
+  Eigen::AlignedBox3d bounds() const override { return box_; }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return env_->occupancy(p); }
+  double clearance(const Eigen::Vector3d& p) const override { return env_->clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return env_->sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return env_->solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override { return env_->sun(t); }
+  std::vector<bool> sunlit_batch(const std::vector<Eigen::Vector3d>& p,
+                                 shadow::UtcTime t) const override {
+    return env_->sunlit_batch(p, t);
+  }
+
+ private:
+  std::shared_ptr<const shadow::Environment> env_;
+  Eigen::AlignedBox3d box_;
+};
+
+/// Builds the lattice over env and plans with each planner; prints one row each.
+int plan_rows(const char* label, const shadow::Environment& env, planning::PlanRequest req,
+              const std::vector<std::string>& planners, const app::CityEnvironment& city) {
+  const auto t_lattice = Clock::now();
+  const planning::Lattice lattice(env, planning::lattice_spec_for(req));
+  std::printf("[%s] lattice: %u nodes (%d x %d x %d), %.2f s, peak RSS %.0f MiB, tile opens %zu\n",
+              label, lattice.size(), lattice.nx(), lattice.ny(), lattice.nz(), since(t_lattice),
+              peak_rss_mib(), city.tile_opens());
+  int rc = 0;
+  for (const std::string& p : planners) {
+    req.planner = p;
+    const auto t0 = Clock::now();
+    const planning::PlanResult r = planning::plan(env, lattice, req);
+    std::printf("[%s] %-15s %-10s wall %.2f s (search %.0f ms), %zu expansions (%.2f us each), "
+                "length %.3f m, net energy %.3f J, feasible %s, peak RSS %.0f MiB, tile opens %zu\n",
+                label, p.c_str(), planning::to_string(r.status), since(t0), r.planning_time_ms,
+                r.nodes_expanded, 1e3 * r.planning_time_ms / double(std::max<std::size_t>(1, r.nodes_expanded)),
+                r.metrics.path_length_m, r.metrics.net_energy_j, r.metrics.feasible ? "yes" : "no",
+                peak_rss_mib(), city.tile_opens());
+    if (r.status != planning::PlanStatus::Found) rc = 1;
+  }
+  return rc;
 }
 
 /// The tile whose square's centre is nearest to q.
@@ -90,6 +143,7 @@ int run(const Options& o) {
   const auto t_open = Clock::now();
   app::CityEnvironmentOptions co;
   co.use.departure = shadow::parse_iso8601(o.departure);
+  co.max_open_tiles = o.max_open_tiles;
   auto city = std::make_shared<const app::CityEnvironment>(o.city, o.atlas, co);
   const mapping::CityManifest& m = city->manifest();
   const Eigen::AlignedBox3d cb = city->bounds();
@@ -139,22 +193,12 @@ int run(const Options& o) {
               o.city.c_str(), m.tiles.size(), m.crs.c_str(), m.tiles[frame].id.c_str(),
               b.sizes().x(), b.sizes().y(), (g - s).norm(), o.resolution, o.z_min, o.z_max);
   std::printf("open + fits: %.2f s, peak RSS %.0f MiB\n", open_s, peak_rss_mib());
-  const auto t_lattice = Clock::now();
-  const planning::Lattice lattice(*env, planning::lattice_spec_for(req));
-  std::printf("lattice: %u nodes (%d x %d x %d), %.2f s, peak RSS %.0f MiB, tile opens %zu\n",
-              lattice.size(), lattice.nx(), lattice.ny(), lattice.nz(), since(t_lattice),
-              peak_rss_mib(), city->tile_opens());
-  int rc = 0;
-  for (const std::string& p : split(o.planners)) {
-    req.planner = p;
-    const auto t0 = Clock::now();
-    const planning::PlanResult r = planning::plan(*env, lattice, req);
-    std::printf("%-15s %-10s wall %.2f s (search %.0f ms), %zu expansions, length %.1f m, net "
-                "energy %.1f J, feasible %s, peak RSS %.0f MiB, tile opens %zu\n",
-                p.c_str(), planning::to_string(r.status), since(t0), r.planning_time_ms,
-                r.nodes_expanded, r.metrics.path_length_m, r.metrics.net_energy_j,
-                r.metrics.feasible ? "yes" : "no", peak_rss_mib(), city->tile_opens());
-    if (r.status != planning::PlanStatus::Found) rc = 1;
+  const auto planners = split(o.planners);
+  int rc = plan_rows("city", *env, req, planners, *city);
+  // Baseline in the same run: a region inside the frame tile's square, on its own bundle.
+  if (o.region > 0 && o.region + 20 <= m.tile_size_m) {
+    const Boxed single(city->tile_environment(frame, req.departure), env->bounds());
+    rc |= plan_rows("bundle", single, req, planners, *city);
   }
   return rc;
 }

@@ -638,7 +638,15 @@ CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnviron
   const mapping::CityManifest& m = city_->manifest();
   if (frame_tile_ >= m.tiles.size()) throw RangeError("city mission: frame tile out of range");
   auto fits = std::make_shared<Fits>(m.crs, m.tiles[frame_tile_].origin);
-  const Eigen::AlignedBox3d cb = city_->bounds();
+  Eigen::AlignedBox3d cb = city_->bounds();
+  // The city's bounds take the default air above the roofs; the import may have mapped more
+  // (`--air-above`, the same for every tile): read it off the frame tile's octree.
+  {
+    const auto frame_env = city_->tile_environment(frame_tile_, shadow::UtcTime{});
+    const Eigen::AlignedBox3d& roofs = frame_env->bundle().metadata.bbox;
+    const double air = frame_env->bounds().max().z() - (roofs.isEmpty() ? 0.0 : roofs.max().z());
+    cb.max().z() += std::max(0.0, air - mapping::VoxelizeOptions{}.air_above_m);
+  }
   const Eigen::AlignedBox2d city_xy(cb.min().head<2>(), cb.max().head<2>());
   fits->city_to_crs = fit_to_crs(fits->frame, city_xy, cb.min().z(), kCitySamples,
                                  kMaxRoutingErrorM * 100, city_->city_dir().string());

@@ -168,6 +168,9 @@ planning::ScenarioWorld load_city_world(const planning::MissionScenario& s) {
                      mapping::kCityManifestFile + "; create it with `helio import SOURCES " +
                      "--tile-size N --out " + c.city.string() + "`)");
   CityEnvironmentOptions o;
+  // A dense lattice is filled layer by layer over the whole box: with fewer open tiles than
+  // the box meets, every layer reopens them all.
+  o.max_open_tiles = kCityPlanOpenTiles;
   o.shadow_mode = c.shadow_mode;
   if (s.departure_given) o.use.departure = s.request.departure;
   o.use.fixed_sun_enu = s.fixed_sun_enu;

@@ -184,7 +184,8 @@ class CityEnvironment final : public shadow::Environment {
 /// so a mission inside the frame tile's square sees exactly what the tile's bundle answers.
 /// Pose orientations are not turned between frames (the frames of tiles 6 km apart differ by
 /// 1e-3 rad). bounds(): the box of the tiles' squares in the frame (corners at the city's
-/// lowest and highest heights), intersected with `box` when given (the planning box).
+/// lowest height and at its highest roof plus the air the import mapped above the roofs, read
+/// off the frame tile's octree), intersected with `box` when given (the planning box).
 class CityMissionEnvironment final : public shadow::Environment {
  public:
   /// Fits every tile's conversion (PROJ, about 0.3 ms a tile); throws CrsError when a fit is

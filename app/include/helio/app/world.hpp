@@ -24,6 +24,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cstddef>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -99,6 +100,8 @@ World open_world(const WorldSource& source, const WorldUse& use = {});
 /// goal grown by it horizontally, else the whole city.
 planning::ScenarioWorld load_world(const planning::MissionScenario& scenario);
 
+/// Tiles a scenario on a tiled city keeps open at once (CityEnvironmentOptions::max_open_tiles).
+inline constexpr std::size_t kCityPlanOpenTiles = 16;
 /// Margin of the plots of a mission across a tiled city around its paths, metres.
 inline constexpr double kCityPlotMarginM = 100.0;
 /// The world for a scenario's plots: on a tiled city, restricted to the box of the results'
