@@ -7,7 +7,7 @@
 //
 //   build/bench/bench_city_mission --city /tmp/monaco_city [--atlas DIR] [--region 1000]
 //       [--resolution 2] [--band 40,120] [--margin 200] [--departure 2024-06-21T10:00:00Z]
-//       [--planners energy_optimal,astar] [--max-open-tiles 16]
+//       [--planners energy_optimal,astar] [--max-open-tiles 16] [--speed 12]
 //
 // Heights: start and goal at the middle of the band above their tile's origin (its ground).
 #include "helio/app/city_environment.hpp"
@@ -35,6 +35,7 @@ struct Options {
   std::string city, atlas, departure = "2024-06-21T10:00:00Z", planners = "energy_optimal,astar";
   double resolution = 2, z_min = 40, z_max = 120, region = 0, margin = 0;
   std::size_t max_open_tiles = 16;
+  double speed = 12;  // m/s; slower: longer flights over the same box
 };
 
 double peak_rss_mib() {
@@ -66,6 +67,7 @@ Options parse(int argc, char** argv) {
     else if (k == "--region") o.region = std::stod(v);
     else if (k == "--margin") o.margin = std::stod(v);
     else if (k == "--max-open-tiles") o.max_open_tiles = std::stoul(v);
+    else if (k == "--speed") o.speed = std::stod(v);
     else if (k == "--band") {
       const auto b = split(v);
       if (b.size() != 2) throw std::runtime_error("--band: give ZMIN,ZMAX");
@@ -119,10 +121,11 @@ int plan_rows(const char* label, const shadow::Environment& env, planning::PlanR
     const auto t0 = Clock::now();
     const planning::PlanResult r = planning::plan(env, lattice, req);
     std::printf("[%s] %-15s %-10s wall %.2f s (search %.0f ms), %zu expansions (%.2f us each), "
-                "length %.3f m, net energy %.3f J, feasible %s, peak RSS %.0f MiB, tile opens %zu\n",
+                "length %.3f m, flight %.0f s, net energy %.3f J, feasible %s, peak RSS %.0f MiB, "
+                "tile opens %zu\n",
                 label, p.c_str(), planning::to_string(r.status), since(t0), r.planning_time_ms,
                 r.nodes_expanded, 1e3 * r.planning_time_ms / double(std::max<std::size_t>(1, r.nodes_expanded)),
-                r.metrics.path_length_m, r.metrics.net_energy_j, r.metrics.feasible ? "yes" : "no",
+                r.metrics.path_length_m, r.metrics.flight_time_s, r.metrics.net_energy_j, r.metrics.feasible ? "yes" : "no",
                 peak_rss_mib(), city.tile_opens());
     if (r.status != planning::PlanStatus::Found) rc = 1;
   }
@@ -183,7 +186,8 @@ int run(const Options& o) {
   req.departure = co.use.departure.value();
   req.vehicle.z_min_m = o.z_min;
   req.vehicle.z_max_m = o.z_max;
-  req.vehicle.battery_capacity_j = 1e6;  // the search, not the battery, is measured
+  req.vehicle.battery_capacity_j = 1e7;  // the search, not the battery, is measured
+  req.vehicle.speed_mps = o.speed;
   req.resolution_m = o.resolution;
   req.time_model = planning::TimeModel::Static;
   req.limits.max_planning_time_s = 600;

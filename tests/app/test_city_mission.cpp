@@ -14,6 +14,7 @@
 #include "support/cli.hpp"
 
 #include <gtest/gtest.h>
+#include <proj.h>
 #include <nlohmann/json.hpp>
 
 #include <fstream>
@@ -134,25 +135,52 @@ TEST(CityMission, InsideTheFrameTileEqualsTheMissionOnItsBundle) {
 }
 
 /// A frame point in the tile that owns it by PROJ (frame -> WGS 84 -> CRS), and its position
-/// in that tile's frame; nullopt outside the city.
+/// in that tile's frame; nullopt outside the city. PROJ objects made once (they are slow).
 struct ProjPoint {
   std::size_t tile;
   Eigen::Vector3d local;
 };
-std::optional<ProjPoint> by_proj(const CityAtlasFixture& f, const CityEnvironment& city,
-                                 const mapping::GeoPoint& frame, const Eigen::Vector3d& p) {
-  const mapping::Georeference geo("EPSG:4326", frame);
-  const mapping::GeoPoint g = geo.local_to_geographic(p);
-  const Eigen::Vector3d crs = city.from_wgs84({g.lat_deg, g.lon_deg, g.h_m});
-  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
-    const auto& b = f.manifest.tiles[i].bounds;
-    if (crs.x() >= b.min().x() && crs.x() < b.max().x() && crs.y() >= b.min().y() &&
-        crs.y() < b.max().y())
-      return ProjPoint{i, mapping::Georeference(f.manifest.crs, f.manifest.tiles[i].origin)
-                              .to_local(crs)};
+class ByProj {
+ public:
+  ByProj(const CityAtlasFixture& f, const mapping::GeoPoint& frame)
+      : f_(f), frame_("EPSG:4326", frame), to_crs_("EPSG:4326", f.manifest.crs) {
+    for (const auto& t : f.manifest.tiles) tiles_.emplace_back(f.manifest.crs, t.origin);
   }
-  return std::nullopt;
-}
+  std::optional<ProjPoint> operator()(const Eigen::Vector3d& p) const {
+    const mapping::GeoPoint g = frame_.local_to_geographic(p);
+    const Eigen::Vector3d crs = to_crs_(g);
+    for (std::size_t i = 0; i < f_.manifest.tiles.size(); ++i) {
+      const auto& b = f_.manifest.tiles[i].bounds;
+      if (crs.x() >= b.min().x() && crs.x() < b.max().x() && crs.y() >= b.min().y() &&
+          crs.y() < b.max().y())
+        return ProjPoint{i, tiles_[i].to_local(crs)};
+    }
+    return std::nullopt;
+  }
+
+ private:
+  /// WGS 84 -> the city's CRS by PROJ (EPSG:4326 latitude, longitude order; height kept).
+  struct ToCrs {
+    ToCrs(const std::string& from, const std::string& to) {
+      ctx = proj_context_create();
+      pj = proj_create_crs_to_crs(ctx, from.c_str(), to.c_str(), nullptr);
+    }
+    ~ToCrs() {
+      proj_destroy(pj);
+      proj_context_destroy(ctx);
+    }
+    Eigen::Vector3d operator()(const mapping::GeoPoint& g) const {
+      const PJ_COORD r = proj_trans(pj, PJ_FWD, proj_coord(g.lat_deg, g.lon_deg, 0, 0));
+      return {r.v[0], r.v[1], g.h_m};
+    }
+    PJ_CONTEXT* ctx;
+    PJ* pj;
+  };
+  const CityAtlasFixture& f_;
+  mapping::Georeference frame_;
+  ToCrs to_crs_;
+  std::vector<mapping::Georeference> tiles_;
+};
 
 TEST(CityMission, AcrossTilesEveryAnswerIsTheOwningTilesAtTheProjPosition) {
   const auto& f = city_atlas_fixture();
@@ -168,9 +196,10 @@ TEST(CityMission, AcrossTilesEveryAnswerIsTheOwningTilesAtTheProjPosition) {
       uz(-5, 60);
   std::size_t compared = 0, other_tiles = 0, occupied = 0;
   const shadow::UtcTime t{kDepartureUnixS};
+  const ByProj by_proj(f, f.manifest.tiles[frame].origin);
   for (int k = 0; k < 3000; ++k) {
     const Eigen::Vector3d p(ux(rng), uy(rng), uz(rng));
-    const auto truth = by_proj(f, *city, f.manifest.tiles[frame].origin, p);
+    const auto truth = by_proj(p);
     if (!truth) {
       EXPECT_EQ(env.occupancy(p), shadow::Occupancy::unknown);
       continue;
@@ -249,8 +278,9 @@ TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
     throw std::runtime_error("no unit for the time");
   };
   std::size_t after_switch = 0, differs_from_departure = 0;
+  const ByProj by_proj(f, f.manifest.tiles[sw].origin);
   for (const auto& w : r.path) {
-    const auto truth = by_proj(f, *city, f.manifest.tiles[sw].origin, w.position);
+    const auto truth = by_proj(w.position);
     ASSERT_TRUE(truth);
     const double t = departure + w.time_s;
     const bool lit = unit_env(truth->tile, t).sunlit(truth->local, shadow::UtcTime{t});
@@ -326,8 +356,9 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
   EXPECT_GE(r.metrics.path_length_m, (req.goal - req.start).norm() - 8);
   // Every waypoint is free in the tile that owns it by PROJ.
   const auto cityenv = open_city(f);
+  const ByProj by_proj(f, ts.origin);
   for (const auto& w : r.path) {
-    const auto truth = by_proj(f, *cityenv, ts.origin, w.position);
+    const auto truth = by_proj(w.position);
     ASSERT_TRUE(truth);
     EXPECT_NE(cityenv->tile_environment(truth->tile, shadow::UtcTime{})->occupancy(truth->local),
               shadow::Occupancy::occupied);
