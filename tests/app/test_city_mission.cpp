@@ -354,6 +354,16 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
   const planning::PlanResult r = planning::plan(*world.env, req);
   ASSERT_EQ(r.status, planning::PlanStatus::Found) << r.reason;
   EXPECT_GE(r.metrics.path_length_m, (req.goal - req.start).norm() - 8);
+  // The plots' world: the box of the path grown by kCityPlotMarginM (inside the planning box).
+  Eigen::AlignedBox3d path_box;
+  for (const auto& w : r.path) path_box.extend(w.position);
+  const auto plots = plot_world(world, {r});
+  const Eigen::AlignedBox3d pb = plots.env->bounds();
+  EXPECT_NEAR(pb.min().x(),
+              std::max(env->bounds().min().x(), path_box.min().x() - kCityPlotMarginM), 1e-9);
+  EXPECT_NEAR(pb.max().y(),
+              std::min(env->bounds().max().y(), path_box.max().y() + kCityPlotMarginM), 1e-9);
+  EXPECT_LT(pb.sizes().x(), path_box.sizes().x() + 2 * kCityPlotMarginM + 1e-9);
   // Every waypoint is free in the tile that owns it by PROJ.
   const auto cityenv = open_city(f);
   const ByProj by_proj(f, ts.origin);
