@@ -216,6 +216,12 @@ TEST(ServerMethods, PlanErrorsNameTheFieldAndOccupiedStartIsAStatus) {
   EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
   r = c.call(req(5, "occupied", {{"point", {0, 0, 10}}}));
   EXPECT_FALSE(r["result"]["occupied"].get<bool>());
+  // A tiled city's {"crs": ...} points are for scenario files, not the served environment.
+  r = c.call(req(7, "plan", plan_params({{"crs", {1, 2, 3}}}, {45, -45, 20})));
+  EXPECT_EQ(error_code_of(r), ec::kInvalidParams);
+  EXPECT_NE(r["error"]["message"].get<std::string>().find("params.mission.start: 'crs' positions"),
+            std::string::npos)
+      << r.dump();
 }
 
 TEST(ServerMethods, PlannerOverRemoteEnvironmentGivesTheInProcessPath) {
