@@ -59,15 +59,24 @@ Options parse(int argc, char** argv) {
   Options o;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--city") o.city = v;
-    else if (k == "--atlas") o.atlas = v;
-    else if (k == "--departure") o.departure = v;
-    else if (k == "--planners") o.planners = v;
-    else if (k == "--resolution") o.resolution = std::stod(v);
-    else if (k == "--region") o.region = std::stod(v);
-    else if (k == "--margin") o.margin = std::stod(v);
-    else if (k == "--max-open-tiles") o.max_open_tiles = std::stoul(v);
-    else if (k == "--speed") o.speed = std::stod(v);
+    if (k == "--city")
+      o.city = v;
+    else if (k == "--atlas")
+      o.atlas = v;
+    else if (k == "--departure")
+      o.departure = v;
+    else if (k == "--planners")
+      o.planners = v;
+    else if (k == "--resolution")
+      o.resolution = std::stod(v);
+    else if (k == "--region")
+      o.region = std::stod(v);
+    else if (k == "--margin")
+      o.margin = std::stod(v);
+    else if (k == "--max-open-tiles")
+      o.max_open_tiles = std::stoul(v);
+    else if (k == "--speed")
+      o.speed = std::stod(v);
     else if (k == "--band") {
       const auto b = split(v);
       if (b.size() != 2) throw std::runtime_error("--band: give ZMIN,ZMAX");
@@ -88,7 +97,9 @@ class Boxed final : public shadow::Environment {
   Boxed(std::shared_ptr<const shadow::Environment> env, const Eigen::AlignedBox3d& box)
       : env_(std::move(env)), box_(env_->bounds().intersection(box)) {}
   Eigen::AlignedBox3d bounds() const override { return box_; }
-  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return env_->occupancy(p); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override {
+    return env_->occupancy(p);
+  }
   double clearance(const Eigen::Vector3d& p) const override { return env_->clearance(p); }
   bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
     return env_->sunlit(p, t);
@@ -120,13 +131,15 @@ int plan_rows(const char* label, const shadow::Environment& env, planning::PlanR
     req.planner = p;
     const auto t0 = Clock::now();
     const planning::PlanResult r = planning::plan(env, lattice, req);
-    std::printf("[%s] %-15s %-10s wall %.2f s (search %.0f ms), %zu expansions (%.2f us each), "
-                "length %.3f m, flight %.0f s, net energy %.3f J, feasible %s, peak RSS %.0f MiB, "
-                "tile opens %zu\n",
-                label, p.c_str(), planning::to_string(r.status), since(t0), r.planning_time_ms,
-                r.nodes_expanded, 1e3 * r.planning_time_ms / double(std::max<std::size_t>(1, r.nodes_expanded)),
-                r.metrics.path_length_m, r.metrics.flight_time_s, r.metrics.net_energy_j, r.metrics.feasible ? "yes" : "no",
-                peak_rss_mib(), city.tile_opens());
+    std::printf(
+        "[%s] %-15s %-10s wall %.2f s (search %.0f ms), %zu expansions (%.2f us each), "
+        "length %.3f m, flight %.0f s, net energy %.3f J, feasible %s, peak RSS %.0f MiB, "
+        "tile opens %zu\n",
+        label, p.c_str(), planning::to_string(r.status), since(t0), r.planning_time_ms,
+        r.nodes_expanded,
+        1e3 * r.planning_time_ms / double(std::max<std::size_t>(1, r.nodes_expanded)),
+        r.metrics.path_length_m, r.metrics.flight_time_s, r.metrics.net_energy_j,
+        r.metrics.feasible ? "yes" : "no", peak_rss_mib(), city.tile_opens());
     if (r.status != planning::PlanStatus::Found) rc = 1;
   }
   return rc;
@@ -192,10 +205,11 @@ int run(const Options& o) {
   req.time_model = planning::TimeModel::Static;
   req.limits.max_planning_time_s = 600;
   const Eigen::AlignedBox3d b = env->bounds();
-  std::printf("city %s: %zu tiles, %s; frame tile %s; box %.0f x %.0f m; mission %.0f m "
-              "(straight line), resolution %.1f m, band %.0f..%.0f m\n",
-              o.city.c_str(), m.tiles.size(), m.crs.c_str(), m.tiles[frame].id.c_str(),
-              b.sizes().x(), b.sizes().y(), (g - s).norm(), o.resolution, o.z_min, o.z_max);
+  std::printf(
+      "city %s: %zu tiles, %s; frame tile %s; box %.0f x %.0f m; mission %.0f m "
+      "(straight line), resolution %.1f m, band %.0f..%.0f m\n",
+      o.city.c_str(), m.tiles.size(), m.crs.c_str(), m.tiles[frame].id.c_str(), b.sizes().x(),
+      b.sizes().y(), (g - s).norm(), o.resolution, o.z_min, o.z_max);
   std::printf("open + fits: %.2f s, peak RSS %.0f MiB\n", open_s, peak_rss_mib());
   const auto planners = split(o.planners);
   int rc = plan_rows("city", *env, req, planners, *city);

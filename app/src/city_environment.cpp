@@ -563,8 +563,8 @@ struct QuadraticMap {
   }
 };
 
-QuadraticMap fit_map(const std::vector<Eigen::Vector3d>& in, const std::vector<Eigen::Vector3d>& out,
-                     const Eigen::Vector3d& centre) {
+QuadraticMap fit_map(const std::vector<Eigen::Vector3d>& in,
+                     const std::vector<Eigen::Vector3d>& out, const Eigen::Vector3d& centre) {
   Eigen::MatrixXd a(in.size(), 9), y(in.size(), 3);
   for (std::size_t r = 0; r < in.size(); ++r) {
     const Eigen::Vector3d d = in[r] - centre;
@@ -604,8 +604,8 @@ struct CityMissionEnvironment::Fits {
   mapping::GeoPoint origin;
   mutable std::mutex mutex;  // PROJ objects are not thread-safe
   mapping::Georeference frame;
-  QuadraticMap city_to_crs;                     // routing guess
-  std::vector<QuadraticMap> to_crs, to_tile;    // per tile
+  QuadraticMap city_to_crs;                   // routing guess
+  std::vector<QuadraticMap> to_crs, to_tile;  // per tile
   Fits(const std::string& c, const mapping::GeoPoint& o) : crs(c), origin(o), frame(c, o) {}
 };
 
@@ -658,7 +658,8 @@ CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnviron
     // Frame -> tile frame: both topocentric, so a rigid map the quadratic holds exactly.
     const mapping::Georeference tile_geo(m.crs, tile.origin);
     std::vector<Eigen::Vector3d> in, out;
-    for (const auto& p : crs_samples(tile.bounds, tile.origin.h_m, kFitSamples, false, kFitHeights)) {
+    for (const auto& p :
+         crs_samples(tile.bounds, tile.origin.h_m, kFitSamples, false, kFitHeights)) {
       in.push_back(fits->frame.to_local(p));
       out.push_back(tile_geo.to_local(p));
     }
@@ -666,13 +667,15 @@ CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnviron
     double err = 0;
     for (const auto& p :
          crs_samples(tile.bounds, tile.origin.h_m, kCheckSamples, true, kCheckHeights))
-      err = std::max(err, (fits->to_tile.back()(fits->frame.to_local(p)) - tile_geo.to_local(p)).norm());
+      err = std::max(err,
+                     (fits->to_tile.back()(fits->frame.to_local(p)) - tile_geo.to_local(p)).norm());
     if (!(err <= kMaxConversionErrorM))
       throw CrsError(what + ": frame -> tile conversion is " + std::to_string(err) +
                      " m from PROJ's");
     for (int c = 0; c < 4; ++c)
       for (const double z : {cb.min().z(), cb.max().z()}) {
-        const Eigen::Vector2d q = tile.bounds.corner(static_cast<Eigen::AlignedBox2d::CornerType>(c));
+        const Eigen::Vector2d q =
+            tile.bounds.corner(static_cast<Eigen::AlignedBox2d::CornerType>(c));
         b.extend(fits->frame.to_local({q.x(), q.y(), z}));
       }
   }
@@ -792,22 +795,24 @@ void group_by_tile(const std::vector<Eigen::Vector3d>& points, const Route& rout
 std::vector<shadow::Occupancy> CityMissionEnvironment::occupancy_batch(
     const std::vector<Eigen::Vector3d>& points) const {
   std::vector<shadow::Occupancy> out(points.size(), shadow::Occupancy::unknown);
-  group_by_tile(points, [this](const Eigen::Vector3d& p) { return route(p); },
-                [&](std::size_t tile, const auto& idx, const auto& pts) {
-                  const auto r = city_->tile_environment(tile, shadow::UtcTime{})->occupancy_batch(pts);
-                  for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
-                });
+  group_by_tile(
+      points, [this](const Eigen::Vector3d& p) { return route(p); },
+      [&](std::size_t tile, const auto& idx, const auto& pts) {
+        const auto r = city_->tile_environment(tile, shadow::UtcTime{})->occupancy_batch(pts);
+        for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+      });
   return out;
 }
 
 std::vector<bool> CityMissionEnvironment::sunlit_batch(const std::vector<Eigen::Vector3d>& points,
                                                        shadow::UtcTime t) const {
   std::vector<bool> out(points.size(), false);
-  group_by_tile(points, [this](const Eigen::Vector3d& p) { return route(p); },
-                [&](std::size_t tile, const auto& idx, const auto& pts) {
-                  const auto r = city_->tile_environment(tile, t)->sunlit_batch(pts, t);
-                  for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
-                });
+  group_by_tile(
+      points, [this](const Eigen::Vector3d& p) { return route(p); },
+      [&](std::size_t tile, const auto& idx, const auto& pts) {
+        const auto r = city_->tile_environment(tile, t)->sunlit_batch(pts, t);
+        for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
+      });
   return out;
 }
 

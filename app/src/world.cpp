@@ -5,8 +5,8 @@
 #include "helio/app/city_environment.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/planning/energy_planners.hpp"
-#include "helio/shadow/time.hpp"
 #include "helio/shadow/atlas.hpp"
+#include "helio/shadow/time.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -106,9 +106,10 @@ Eigen::Vector3d city_point(const planning::ScenarioPoint& p, const CityEnvironme
                            const std::string& where) {
   const std::string& crs = city.manifest().crs;
   if (p.local)
-    throw InputError(where + ": local metres [x, y, z] are not a position in a tiled city; give "
-                     "{\"crs\": [easting, northing, height]} (" + crs +
-                     ") or {\"lat\", \"lon\", \"h\"} (WGS 84)");
+    throw InputError(where +
+                     ": local metres [x, y, z] are not a position in a tiled city; give "
+                     "{\"crs\": [easting, northing, height]} (" +
+                     crs + ") or {\"lat\", \"lon\", \"h\"} (WGS 84)");
   Eigen::Vector3d q;
   if (p.crs) {
     q = *p.crs;
@@ -123,17 +124,18 @@ Eigen::Vector3d city_point(const planning::ScenarioPoint& p, const CityEnvironme
     const Eigen::AlignedBox3d b = city.bounds();
     std::ostringstream os;
     os.precision(10);
-    os << where << ": (" << q.x() << ", " << q.y() << ") in " << crs << " is in no tile of the city "
-       << city.city_dir().string() << " (its tiles lie in x " << b.min().x() << " .. " << b.max().x()
-       << ", y " << b.min().y() << " .. " << b.max().y() << ")";
+    os << where << ": (" << q.x() << ", " << q.y() << ") in " << crs
+       << " is in no tile of the city " << city.city_dir().string() << " (its tiles lie in x "
+       << b.min().x() << " .. " << b.max().x() << ", y " << b.min().y() << " .. " << b.max().y()
+       << ")";
     throw InputError(os.str());
   }
   return q;
 }
 
 /// A flight on a city atlas must stay in the atlas's time range (its first slot - step/2 to
-/// its last slot + step/2): outside it shadows would silently come from the exact shadow tree
-/// of one tile unit at a time (slow) or be missing. The flight considered lasts the horizon:
+/// its last slot + step/2): outside it no unit answers the time and each tile falls back to
+/// its first unit's environment, whose atlas does not hold it. The flight considered lasts:
 /// planning.max_flight_time_s, else what the battery allows (derived_horizon_s) when that is
 /// finite, else only the departure is checked.
 void check_atlas_time(const planning::MissionScenario& s, const CityEnvironment& city) {

@@ -303,11 +303,9 @@ fs::path write_scenario(const fs::path& dir, const std::string& name, const nloh
                         double max_flight_time_s = 0) {
   nlohmann::json s{{"name", name},
                    {"city", city},
-                   {"vehicle",
-                    {{"z_min_m", 8}, {"z_max_m", 48}, {"battery_capacity_j", 50000}}},
+                   {"vehicle", {{"z_min_m", 8}, {"z_max_m", 48}, {"battery_capacity_j", 50000}}},
                    {"planning", {{"resolution_m", 4}, {"planner", planner}}},
-                   {"mission",
-                    {{"start", start}, {"goal", goal}, {"departure", departure}}}};
+                   {"mission", {{"start", start}, {"goal", goal}, {"departure", departure}}}};
   if (max_flight_time_s > 0) s["planning"]["max_flight_time_s"] = max_flight_time_s;
   const fs::path file = dir / (name + ".json");
   std::ofstream(file) << s.dump(2);
@@ -331,12 +329,12 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
     if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
   }
   ASSERT_NE(sw, ne);
-  const nlohmann::json city{{"city", f.city.string()}, {"atlas", f.atlas.string()},
-                            {"margin_m", 150}};
+  const nlohmann::json city{
+      {"city", f.city.string()}, {"atlas", f.atlas.string()}, {"margin_m", 150}};
   const auto& ts = f.manifest.tiles[sw];
   const auto& tg = f.manifest.tiles[ne];
-  const fs::path file = write_scenario(dir.path(), "across", city, crs_at(ts, 10, 10, 30),
-                                       crs_at(tg, -10, -10, 30));
+  const fs::path file =
+      write_scenario(dir.path(), "across", city, crs_at(ts, 10, 10, 30), crs_at(tg, -10, -10, 30));
   const auto sc = planning::load_mission_scenario(file);
   const auto world = load_world(sc);
   ASSERT_TRUE(world.origin);
@@ -375,8 +373,8 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
   }
 
   // Through the program: the same mission, summary and path written.
-  const auto run = helio::test::run_cli("plan " + file.string() + " --out " +
-                                        (dir.path() / "out").string());
+  const auto run =
+      helio::test::run_cli("plan " + file.string() + " --out " + (dir.path() / "out").string());
   ASSERT_EQ(run.exit_code, 0) << run.output;
   std::ifstream in(dir.path() / "out" / "summary.json");
   const auto summary = nlohmann::json::parse(in);
@@ -399,12 +397,13 @@ TEST(CityMission, BadInputIsAClearError) {
   helio::test::TempDir dir("helio_city_mission_bad_");
   const auto& t = f.manifest.tiles.front();
   const nlohmann::json city{{"city", f.city.string()}};
-  expect_input_error(write_scenario(dir.path(), "nocity", {{"city", (dir.path() / "nope").string()}},
-                                    crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30)),
-                     "field 'city.city': no city at");
-  expect_input_error(write_scenario(dir.path(), "outside", city, crs_at(t, 0, 1e5, 30),
-                                    crs_at(t, 10, 0, 30)),
-                     "mission.start: (");
+  expect_input_error(
+      write_scenario(dir.path(), "nocity", {{"city", (dir.path() / "nope").string()}},
+                     crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30)),
+      "field 'city.city': no city at");
+  expect_input_error(
+      write_scenario(dir.path(), "outside", city, crs_at(t, 0, 1e5, 30), crs_at(t, 10, 0, 30)),
+      "mission.start: (");
   expect_input_error(write_scenario(dir.path(), "goal_outside", city, crs_at(t, 0, 0, 30),
                                     {{"lat", 10.0}, {"lon", 10.0}, {"h", 0.0}}),
                      "mission.goal: (");
@@ -443,8 +442,8 @@ TEST(CityMission, BadInputIsAClearError) {
       },
       RangeError);
   // Through the program: non-zero exit, the error named, nothing written.
-  const fs::path bad = write_scenario(dir.path(), "cli_outside", city, crs_at(t, 0, 1e5, 30),
-                                      crs_at(t, 10, 0, 30));
+  const fs::path bad =
+      write_scenario(dir.path(), "cli_outside", city, crs_at(t, 0, 1e5, 30), crs_at(t, 10, 0, 30));
   const auto run =
       helio::test::run_cli("plan " + bad.string() + " --out " + (dir.path() / "out").string());
   EXPECT_NE(run.exit_code, 0);

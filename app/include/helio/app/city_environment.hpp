@@ -188,8 +188,8 @@ class CityEnvironment final : public shadow::Environment {
 /// off the frame tile's octree), intersected with `box` when given (the planning box).
 class CityMissionEnvironment final : public shadow::Environment {
  public:
-  /// Fits every tile's conversions to PROJ, once, here; opens the frame tile. Throws CrsError when a fit is
-  /// farther than kMaxConversionErrorM (frame -> tile) or 1 cm (frame -> CRS) from PROJ's,
+  /// Fits every tile's conversions to PROJ, once, here; opens the frame tile. Throws CrsError when
+  /// a fit is farther than kMaxConversionErrorM (frame -> tile) or 1 cm (frame -> CRS) from PROJ's,
   /// RangeError for a frame tile out of range or a box that misses the city.
   CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city, std::size_t frame_tile,
                          std::optional<Eigen::AlignedBox3d> box = std::nullopt);

@@ -28,7 +28,7 @@ namespace helio::planning {
 /// A city given by a bundle directory and/or a city file imported in memory, or a tiled city
 /// (a directory of tile bundles, docs/city.md; then bundle and import_file are empty).
 struct CitySource {
-  std::filesystem::path city;         ///< Tiled city directory (resolved); empty: none.
+  std::filesystem::path city;  ///< Tiled city directory (resolved); empty: none.
   /// Tiled city: plan only inside the box of start and goal grown by this horizontally, metres.
   std::optional<double> margin_m;
   std::filesystem::path bundle;       ///< Bundle directory (resolved); empty: none.
@@ -76,8 +76,8 @@ struct ScenarioWorld {
   std::optional<PrismSceneConfig> prisms;             ///< Synthetic scene, for plots.
   std::shared_ptr<const mapping::CityBundle> bundle;  ///< City scene (mesh for plots).
   std::optional<mapping::GeoPoint> origin;  ///< Georeference of local (0,0,0); none: synthetic.
-  std::string crs;  ///< CRS of {"crs": ...} mission points (a tiled city's); empty: none.
-  std::string note;                         ///< Where the world came from (for humans).
+  std::string crs;   ///< CRS of {"crs": ...} mission points (a tiled city's); empty: none.
+  std::string note;  ///< Where the world came from (for humans).
 };
 
 /// The world of a prism scene (the synthetic scene of prism_scene.hpp). City scenes are opened
