@@ -20,3 +20,5 @@ if(TARGET helio_test_support)
 else()
   set_target_properties(bench_city PROPERTIES EXCLUDE_FROM_ALL ON)
 endif()
+# bench_bigmap generates its maps with the tests' generator (tests/app/big_map_gen.hpp).
+target_include_directories(bench_bigmap PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -1,5 +1,6 @@
 // helio plan SCENARIO --out DIR [--planner NAME] [--objective ...] [--compare]
 // helio plan --map FILE --start X,Y,Z --goal X,Y,Z [--planner NAME] [--json] [--queries FILE]
+//   [--summary-only]
 // Plans a mission from a scenario file (docs/scenarios.md) and writes the path and plots, or
 // answers quick shortest-path queries on a bundle, an OctoMap .bt or a MovingAI voxel map.
 #include "command_registry.hpp"
@@ -10,6 +11,7 @@
 #include "helio/app/world.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/planning/plan.hpp"
+#include "helio/planning/plan_workspace.hpp"
 #include "helio/planning/planner_registry.hpp"
 #include "helio/planning/scenario.hpp"
 #include "helio/shadow/time.hpp"
@@ -35,7 +37,7 @@ Eigen::Vector3d parse_xyz(const std::string& text, const std::string& what) {
 
 struct Args {
   std::string scenario, planner, objective, out, map, start, goal, queries, departure;
-  bool compare = false, json = false;
+  bool compare = false, json = false, summary_only = false;
   double resolution = 0, clearance = 0;
 };
 
@@ -113,27 +115,8 @@ int run_scenario(const Args& a) {
   return chosen.status == PlanStatus::Found ? 0 : 1;
 }
 
-int run_quick(const Args& a) {
-  std::optional<shadow::UtcTime> dep;
-  if (!a.departure.empty()) dep = shadow::parse_iso8601(a.departure);
-  const QuickMap qm = load_quick_map(a.map, dep);
-  check_planner(a.planner);
-  PlanRequest base;
-  base.objective =
-      a.objective.empty() ? Objective::Length : parse_objective(a.objective, "--objective");
-  base.planner = a.planner;
-  if (dep) base.departure = *dep;
-  base.resolution_m = a.resolution > 0 ? a.resolution : qm.resolution_m;
-  base.clearance_m = a.clearance;
-  const auto b = qm.env->bounds();
-  // Layers at cell centres from the bottom cell to the top cell.
-  base.vehicle.z_min_m = b.min().z() + base.resolution_m / 2;
-  base.vehicle.z_max_m = b.max().z() - base.resolution_m / 2;
-  base.vehicle.validate("--map " + a.map);
-  const Lattice lattice(*qm.env, lattice_spec_for(base));
-  auto to_local = [&](const Eigen::Vector3d& p) {
-    return qm.cell_coordinates ? Eigen::Vector3d(p.array() + 0.5) : p;
-  };
+/// The (start, goal) pairs of --queries FILE, or of --start/--goal. All read before any output.
+std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> read_queries(const Args& a) {
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> queries;
   if (!a.queries.empty()) {
     std::ifstream in(a.queries);
@@ -155,15 +138,43 @@ int run_quick(const Args& a) {
       throw RangeError("helio plan --map: give --start and --goal, or --queries FILE");
     queries.emplace_back(parse_xyz(a.start, "--start"), parse_xyz(a.goal, "--goal"));
   }
+  return queries;
+}
+
+int run_quick(const Args& a) {
+  std::optional<shadow::UtcTime> dep;
+  if (!a.departure.empty()) dep = shadow::parse_iso8601(a.departure);
+  const QuickMap qm = load_quick_map(a.map, dep);
+  check_planner(a.planner);
+  PlanRequest base;
+  base.objective =
+      a.objective.empty() ? Objective::Length : parse_objective(a.objective, "--objective");
+  base.planner = a.planner;
+  if (dep) base.departure = *dep;
+  base.resolution_m = a.resolution > 0 ? a.resolution : qm.resolution_m;
+  base.clearance_m = a.clearance;
+  const auto b = qm.env->bounds();
+  // Layers at cell centres from the bottom cell to the top cell.
+  base.vehicle.z_min_m = b.min().z() + base.resolution_m / 2;
+  base.vehicle.z_max_m = b.max().z() - base.resolution_m / 2;
+  base.vehicle.validate("--map " + a.map);
+  const Lattice lattice(*qm.env, lattice_spec_for(base));
+  auto to_local = [&](const Eigen::Vector3d& p) {
+    return qm.cell_coordinates ? Eigen::Vector3d(p.array() + 0.5) : p;
+  };
+  const auto queries = read_queries(a);
+  // One search state for the whole batch: each query then costs the nodes it touches.
+  PlanWorkspace workspace;
   bool all_found = true;
   for (std::size_t i = 0; i < queries.size(); ++i) {
     auto q = base;
     q.start = to_local(queries[i].first);
     q.goal = to_local(queries[i].second);
-    const auto r = plan(*qm.env, lattice, q);
+    const auto r = plan(*qm.env, lattice, q, workspace);
     all_found = all_found && r.status == PlanStatus::Found;
-    if (a.json || !a.queries.empty()) {
+    if (a.json || !a.queries.empty() || a.summary_only) {
       nlohmann::json j = r;
+      if (a.summary_only) j.erase("path");
       j["query"] = i;
       j["map"] = qm.kind;
       std::cout << j.dump() << "\n";
@@ -197,6 +208,8 @@ const RegisterCommand kPlan([](CLI::App& app) {
   cmd->add_option("--queries", a->queries,
                   "Quick form: file of 'sx sy sz gx gy gz' lines; one JSON line per query");
   cmd->add_flag("--json", a->json, "Quick form: print the result as one JSON line");
+  cmd->add_flag("--summary-only", a->summary_only,
+                "Quick form: JSON lines without the \"path\" array (summary only), for benchmarks");
   cmd->add_option("--resolution", a->resolution,
                   "Quick form: lattice spacing, metres (default: the map's cell size)");
   cmd->add_option("--clearance", a->clearance, "Quick form: required clearance, metres")

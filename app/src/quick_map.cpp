@@ -8,6 +8,7 @@
 #include <octomap/OcTree.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -15,18 +16,35 @@
 namespace helio::app {
 namespace fs = std::filesystem;
 
-VoxelGridEnvironment::VoxelGridEnvironment(int nx, int ny, int nz, std::vector<std::uint8_t> occ)
-    : nx_(nx), ny_(ny), nz_(nz), occ_(std::move(occ)) {
-  if (nx <= 0 || ny <= 0 || nz <= 0 || occ_.size() != std::size_t(nx) * ny * nz)
-    throw RangeError("voxel grid: bad dimensions");
-  for (int z = 0; z < nz; ++z)
-    for (int y = 0; y < ny; ++y)
-      for (int x = 0; x < nx; ++x)
-        if (cell_occupied(x, y, z)) occupied_list_.emplace_back(x + 0.5, y + 0.5, z + 0.5);
+namespace {
+
+std::size_t cells_of(int nx, int ny, int nz) {
+  if (nx <= 0 || ny <= 0 || nz <= 0) throw RangeError("voxel grid: bad dimensions");
+  return std::size_t(nx) * std::size_t(ny) * std::size_t(nz);
 }
 
-bool VoxelGridEnvironment::cell_occupied(int x, int y, int z) const {
-  return occ_[(std::size_t(z) * ny_ + y) * nx_ + x] != 0;
+VoxelGridEnvironment::Packed pack(int nx, int ny, int nz, const std::vector<std::uint8_t>& occ) {
+  const std::size_t n = cells_of(nx, ny, nz);
+  if (occ.size() != n) throw RangeError("voxel grid: bad dimensions");
+  VoxelGridEnvironment::Packed p;
+  p.words.assign((n + 63) / 64, 0);
+  for (std::size_t c = 0; c < n; ++c)
+    if (occ[c]) p.words[c >> 6] |= std::uint64_t{1} << (c & 63);
+  return p;
+}
+
+}  // namespace
+
+VoxelGridEnvironment::VoxelGridEnvironment(int nx, int ny, int nz,
+                                           const std::vector<std::uint8_t>& occ)
+    : VoxelGridEnvironment(nx, ny, nz, pack(nx, ny, nz, occ)) {}
+
+VoxelGridEnvironment::VoxelGridEnvironment(int nx, int ny, int nz, Packed occ)
+    : nx_(nx), ny_(ny), nz_(nz), bits_(std::move(occ.words)) {
+  const std::size_t n = cells_of(nx, ny, nz);
+  if (bits_.size() != (n + 63) / 64) throw RangeError("voxel grid: bad dimensions");
+  if (n % 64) bits_.back() &= (std::uint64_t{1} << (n % 64)) - 1;  // no bits past the end
+  for (std::uint64_t w : bits_) occupied_count_ += std::size_t(std::popcount(w));
 }
 
 Eigen::AlignedBox3d VoxelGridEnvironment::bounds() const {
@@ -43,7 +61,22 @@ shadow::Occupancy VoxelGridEnvironment::occupancy(const Eigen::Vector3d& p) cons
 double VoxelGridEnvironment::clearance(const Eigen::Vector3d& p) const {
   if (occupied(p)) return 0.0;
   double d = std::min({p.x(), nx_ - p.x(), p.y(), ny_ - p.y(), p.z(), nz_ - p.z()});
-  for (const auto& c : occupied_list_) d = std::min(d, (c - p).norm());
+  const int cx = int(std::floor(p.x())), cy = int(std::floor(p.y())), cz = int(std::floor(p.z()));
+  // p lies in cell (cx, cy, cz), so every cell centre on Chebyshev ring r around it is at least
+  // r - 1/2 away: stop at the first ring that cannot beat d.
+  for (int r = 0; r - 0.5 < d; ++r) {
+    const int z0 = std::max(cz - r, 0), z1 = std::min(cz + r, nz_ - 1);
+    const int y0 = std::max(cy - r, 0), y1 = std::min(cy + r, ny_ - 1);
+    for (int z = z0; z <= z1; ++z)
+      for (int y = y0; y <= y1; ++y) {
+        const bool full_row = std::abs(z - cz) == r || std::abs(y - cy) == r;
+        const int step = full_row ? 1 : 2 * r;  // inner rows: only x = cx - r and cx + r
+        for (int x = cx - r; x <= cx + r; x += std::max(step, 1)) {
+          if (x < 0 || x >= nx_ || !cell_occupied(x, y, z)) continue;
+          d = std::min(d, (Eigen::Vector3d(x + 0.5, y + 0.5, z + 0.5) - p).norm());
+        }
+      }
+  }
   return d;
 }
 
@@ -74,7 +107,8 @@ std::shared_ptr<VoxelGridEnvironment> read_movingai_voxels(const fs::path& file)
   }
   if (nx <= 0 || ny <= 0 || nz <= 0 || nx * ny * nz > 2'000'000'000LL)
     throw InputError(f + ": missing or invalid 'voxel X Y Z' header");
-  std::vector<std::uint8_t> occ(std::size_t(nx * ny * nz), 0);
+  VoxelGridEnvironment::Packed occ;  // one bit per cell from the start (no byte-per-cell copy)
+  occ.words.assign((std::size_t(nx * ny * nz) + 63) / 64, 0);
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
@@ -85,7 +119,8 @@ std::shared_ptr<VoxelGridEnvironment> read_movingai_voxels(const fs::path& file)
       throw InputError(f + ":" + std::to_string(line_no) + ": expected 'x y z' cell indices");
     if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= nz)
       throw InputError(f + ":" + std::to_string(line_no) + ": cell outside the map");
-    occ[std::size_t((z * ny + y) * nx + x)] = 1;
+    const auto c = std::size_t((z * ny + y) * nx + x);
+    occ.words[c >> 6] |= std::uint64_t{1} << (c & 63);
   }
   return std::make_shared<VoxelGridEnvironment>(int(nx), int(ny), int(nz), std::move(occ));
 }

@@ -205,9 +205,14 @@ class BucketQueue {
 ShortestPathSearch::ShortestPathSearch(const Lattice& lattice)
     : lat_(lattice),
       counts_(lattice.size()),
-      dirs_(lattice.size(), 0),
-      state_(lattice.size(), 0),
-      parent_move_(lattice.size(), 0) {}
+      dirs_(lattice.size()),
+      state_(lattice.size()),
+      parent_move_(lattice.size()) {}
+
+std::size_t ShortestPathSearch::memory_bytes() const {
+  return counts_.resident_bytes() + dirs_.resident_bytes() + state_.resident_bytes() +
+         parent_move_.resident_bytes();
+}
 
 GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind queue,
                                  std::size_t max_expansions, double w, bool canonical) {
@@ -229,7 +234,12 @@ GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind que
 
 std::uint8_t ShortestPathSearch::begin_generation() {
   if (gen_ >= 127) {
-    std::fill(state_.begin(), state_.end(), std::uint8_t{0});
+    // Back to all-unvisited; the cost is the pages touched since the last wrap, which are
+    // given back to the kernel (the other arrays too: memory stays bounded by 127 searches).
+    state_.clear();
+    counts_.clear();
+    dirs_.clear();
+    parent_move_.clear();
     gen_ = 0;
   }
   ++gen_;
@@ -279,10 +289,10 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
       break;
     }
     const MoveCounts nu = counts[u];
-    const int gx = gc.x() - static_cast<int>(u % nx);
-    const int gy = gc.y() - static_cast<int>(u / nx % ny);
-    const int gz = gc.z() - static_cast<int>(u / nx / ny);
-    std::uint32_t mask = lat_.move_mask(u);
+    const int ux = static_cast<int>(u % nx), uy = static_cast<int>(u / nx % ny);
+    const int uz = static_cast<int>(u / nx / ny);
+    const int gx = gc.x() - ux, gy = gc.y() - uy, gz = gc.z() - uz;
+    std::uint32_t mask = lat_.move_mask(ux, uy, uz);
     if (prune_ && mask == kAllMoves && dirs[u] != 0) mask = canonical_successors(dirs[u], mt);
     out.generated += static_cast<std::size_t>(std::popcount(mask));
     // Relax each successor v = u + move m; equal move counts record another optimal way in.

@@ -2,12 +2,14 @@
 
 #include "helio/mapping/errors.hpp"
 #include "helio/planning/energy.hpp"
+#include "helio/planning/paged_array.hpp"
 
 #include <algorithm>
 #include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <queue>
 #include <unordered_map>
 
@@ -68,7 +70,7 @@ class EdgeModel {
     }
     tau_min_ = *std::min_element(tau_.begin(), tau_.end());
     if (model_ == TimeModel::Static && p_.solar_source == SolarSource::Constant)
-      node_power_.assign(lat.size(), -1.0);
+      node_power_.emplace(lat.size(), -1.0);
   }
 
   double tau(int m) const { return tau_[m]; }
@@ -88,8 +90,8 @@ class EdgeModel {
 
   /// Harvested power at node v, arriving/departing along move m, at t (s after departure).
   double power(std::uint32_t v, int m, double t) {
-    if (!node_power_.empty()) {
-      double& cached = node_power_[v];
+    if (node_power_) {
+      double& cached = (*node_power_)[v];
       if (cached < 0) cached = solar_power_at(env_, p_, lat_.position(v), 0.0, t0_);
       return cached;
     }
@@ -115,7 +117,7 @@ class EdgeModel {
   std::array<std::uint64_t, 26> key_inc_{};
   std::array<double, 26> tau_{}, consumed_{}, heading_{};
   double tau_min_ = 1;
-  std::vector<double> node_power_;  // -1: not yet computed
+  std::optional<PagedArray<double>> node_power_;  // -1: not yet computed (pages on touch)
 };
 
 struct Label {
@@ -293,8 +295,8 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
   const auto& p = c.vehicle;
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
   const EnergyBound h(lat, em, p, g);
-  std::vector<double> best(lat.size(), -kInf);
-  std::vector<std::uint32_t> best_label(lat.size(), kNone);
+  PagedArray<double> best(lat.size(), -kInf);  // pages on touch: cost follows the search
+  PagedArray<std::uint32_t> best_label(lat.size(), kNone);
   std::vector<Label> labels;
   labels.push_back(Label{s, kNone, p.initial_battery_j(), 0.0, 0});
   best[s] = labels[0].battery;
@@ -461,7 +463,7 @@ LabelPath time_optimal(const Lattice& lat, const shadow::Environment& env, std::
   // Pareto labels (time, battery). Labels are popped in order of f = t + h with a consistent
   // h, so at one node they come out in order of time; a label is dominated iff an earlier
   // popped label at its node has at least its battery (bmax[v] holds that maximum).
-  std::vector<double> bmax(lat.size(), -kInf);
+  PagedArray<double> bmax(lat.size(), -kInf);
   std::vector<Label> labels;
   labels.push_back(Label{s, kNone, p.initial_battery_j(), 0.0, 0});
   struct QE {
@@ -516,9 +518,9 @@ LabelPath time_heuristic(const Lattice& lat, const shadow::Environment& env, std
   const auto& p = c.vehicle;
   const double cap = p.battery_capacity_j, emin = p.battery_min_j;
   // Report Algorithm 2: one (time, battery) per node, closed set, battery check on relaxation.
-  std::vector<double> gt(lat.size(), kInf), bat(lat.size(), -kInf);
-  std::vector<std::uint32_t> parent(lat.size(), kNone);
-  std::vector<std::uint8_t> closed(lat.size(), 0);
+  PagedArray<double> gt(lat.size(), kInf), bat(lat.size(), -kInf);
+  PagedArray<std::uint32_t> parent(lat.size(), kNone);
+  PagedArray<std::uint8_t> closed(lat.size(), 0);
   using QE = std::pair<double, std::uint32_t>;
   std::priority_queue<QE, std::vector<QE>, std::greater<>> q;
   gt[s] = 0;

@@ -2,6 +2,8 @@
 
 #include "helio/mapping/errors.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -23,9 +25,31 @@ const std::array<Move, 26>& lattice_moves() {
   return moves;
 }
 
+namespace {
+
+std::uint64_t next_uid() {
+  static std::atomic<std::uint64_t> counter{0};
+  return ++counter;
+}
+
+constexpr std::size_t kBlockNodes = 4096;  // 16^3
+
+/// The shared constant blocks: every node blocked, every node open air (free + kOpen).
+const std::uint8_t* uniform_block(std::uint8_t value) {
+  static const auto blocks = [] {
+    std::array<std::array<std::uint8_t, kBlockNodes>, 2> b{};
+    b[1].fill(3);
+    return b;
+  }();
+  return blocks[value ? 1 : 0].data();
+}
+
+}  // namespace
+
 Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
                  const std::function<bool(const Eigen::Vector3d&)>& extra_blocked)
-    : spec_(spec), res_(spec.resolution_m) {
+    : spec_(spec), res_(spec.resolution_m), uid_(next_uid()), env_(&env),
+      extra_blocked_(extra_blocked) {
   if (!(res_ > 0) || !std::isfinite(res_))
     throw RangeError("lattice: resolution_m = " + std::to_string(res_) + " must be > 0");
   const auto box = env.bounds();
@@ -42,24 +66,17 @@ Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
     throw RangeError("lattice: environment bounds are smaller than one cell of " +
                      std::to_string(res_) + " m");
   const double total = double(nx_) * double(ny_) * double(nz_);
-  if (total > double(std::numeric_limits<std::int32_t>::max()))
-    throw RangeError("lattice: " + std::to_string(total) + " nodes exceed the limit of 2^31");
-
-  const std::size_t n = static_cast<std::size_t>(total);
-  free_.assign(n, 0);
-  for (int k = 0; k < nz_; ++k)
-    for (int j = 0; j < ny_; ++j)
-      for (int i = 0; i < nx_; ++i) {
-        const Eigen::Vector3d p = origin_ + res_ * Eigen::Vector3d(i, j, k);
-        bool ok = !env.occupied(p);
-        if (ok && spec.clearance_m > 0) ok = env.clearance(p) >= spec.clearance_m;
-        if (ok && extra_blocked) ok = !extra_blocked(p);
-        free_[index(i, j, k)] = ok ? 1 : 0;
-      }
+  // 2^32 - 1 at most: node ids are uint32 and the searches use UINT32_MAX as "no node".
+  if (total > double(std::numeric_limits<std::uint32_t>::max()))
+    throw RangeError("lattice: " + std::to_string(total) + " nodes exceed the limit of 2^32 - 1");
+  size_ = static_cast<std::uint32_t>(total);
+  bx_ = (nx_ + kBlockMask) >> kBlockBits;
+  by_ = (ny_ + kBlockMask) >> kBlockBits;
+  bz_ = (nz_ + kBlockMask) >> kBlockBits;
+  blocks_.assign(std::size_t(bx_) * std::size_t(by_) * std::size_t(bz_), nullptr);
 
   const auto& moves = lattice_moves();
   // Required 3x3x3 neighbourhood bits of each move: its bounding box (bit (dz+1)*9+(dy+1)*3+dx+1).
-  std::array<std::uint32_t, 26> required{};
   for (std::size_t m = 0; m < 26; ++m) {
     const auto& mv = moves[m];
     offset_[m] = (std::int64_t(mv.dz) * ny_ + mv.dy) * nx_ + mv.dx;
@@ -71,25 +88,120 @@ Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
           if (sx == 0 && sy == 0 && sz == 0) continue;  // the source itself
           bits |= 1u << ((sz * mv.dz + 1) * 9 + (sy * mv.dy + 1) * 3 + (sx * mv.dx + 1));
         }
-    required[m] = bits;
+    required_[m] = bits;
   }
-  mask_.assign(n, 0);
-  for (int k = 0; k < nz_; ++k)
-    for (int j = 0; j < ny_; ++j)
-      for (int i = 0; i < nx_; ++i) {
-        const std::uint32_t v = index(i, j, k);
-        if (!free_[v]) continue;
-        std::uint32_t nb = 0;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (inside(i + dx, j + dy, k + dz) && free(i + dx, j + dy, k + dz))
-                nb |= 1u << ((dz + 1) * 9 + (dy + 1) * 3 + (dx + 1));
-        std::uint32_t mask = 0;
-        for (std::size_t m = 0; m < 26; ++m)
-          if ((nb & required[m]) == required[m]) mask |= 1u << m;
-        mask_[v] = mask;
+  if (!spec.lazy)
+    for (std::size_t blk = 0; blk < blocks_.size(); ++blk) evaluate_block(blk);
+}
+
+Lattice::Lattice(const Lattice& o)
+    : spec_(o.spec_), res_(o.res_), origin_(o.origin_), nx_(o.nx_), ny_(o.ny_), nz_(o.nz_),
+      size_(o.size_), bx_(o.bx_), by_(o.by_), bz_(o.bz_), uid_(next_uid()), env_(o.env_),
+      extra_blocked_(o.extra_blocked_), blocks_(o.blocks_), stored_(o.stored_),
+      evaluated_(o.evaluated_), offset_(o.offset_), length_m_(o.length_m_),
+      required_(o.required_) {}
+
+Lattice& Lattice::operator=(const Lattice& o) {
+  if (this != &o) {
+    Lattice copy(o);
+    *this = std::move(copy);
+  }
+  return *this;
+}
+
+bool Lattice::node_free_in_env(int i, int j, int k) const {
+  const Eigen::Vector3d p = origin_ + res_ * Eigen::Vector3d(i, j, k);
+  if (env_->occupied(p)) return false;
+  if (spec_.clearance_m > 0 && !(env_->clearance(p) >= spec_.clearance_m)) return false;
+  return !(extra_blocked_ && extra_blocked_(p));
+}
+
+// Evaluates block b: the free bit of its nodes and of the one-node shell around it (from
+// neighbouring blocks already evaluated, else from the environment), then bit kOpen where the
+// whole 3x3x3 neighbourhood is free and inside.
+const std::uint8_t* Lattice::evaluate_block(std::size_t b) const {
+  const int bi = int(b % std::size_t(bx_)), bj = int(b / std::size_t(bx_) % std::size_t(by_));
+  const int bk = int(b / std::size_t(bx_) / std::size_t(by_));
+  const int i0 = bi * kBlock, j0 = bj * kBlock, k0 = bk * kBlock;
+  constexpr int P = kBlock + 2;  // padded edge
+  std::array<std::uint8_t, P * P * P> pad{};
+  for (int z = 0; z < P; ++z)
+    for (int y = 0; y < P; ++y)
+      for (int x = 0; x < P; ++x) {
+        const int i = i0 + x - 1, j = j0 + y - 1, k = k0 + z - 1;
+        if (!inside(i, j, k)) continue;
+        const bool in_block = x >= 1 && y >= 1 && z >= 1 && x <= kBlock && y <= kBlock &&
+                              z <= kBlock;
+        const std::size_t nb =
+            (std::size_t(k >> kBlockBits) * std::size_t(by_) + std::size_t(j >> kBlockBits)) *
+                std::size_t(bx_) +
+            std::size_t(i >> kBlockBits);
+        const std::uint8_t* other = in_block ? nullptr : blocks_[nb];
+        pad[std::size_t((z * P + y) * P + x)] =
+            other ? (other[((k & kBlockMask) << 8) | ((j & kBlockMask) << 4) | (i & kBlockMask)] &
+                     kFree)
+                  : std::uint8_t(node_free_in_env(i, j, k) ? 1 : 0);
       }
+  std::array<std::uint8_t, kBlockNodes> out{};
+  bool all_zero = true, all_open = true;
+  for (int z = 0; z < kBlock; ++z)
+    for (int y = 0; y < kBlock; ++y)
+      for (int x = 0; x < kBlock; ++x) {
+        std::uint8_t v = pad[std::size_t(((z + 1) * P + y + 1) * P + x + 1)];
+        if (v) {
+          bool open = true;
+          for (int dz = 0; dz < 3 && open; ++dz)
+            for (int dy = 0; dy < 3 && open; ++dy)
+              for (int dx = 0; dx < 3; ++dx)
+                if (!pad[std::size_t(((z + dz) * P + y + dy) * P + x + dx)]) {
+                  open = false;
+                  break;
+                }
+          if (open) v |= kOpen;
+        }
+        out[std::size_t((z << 8) | (y << 4) | x)] = v;
+        all_zero = all_zero && v == 0;
+        all_open = all_open && v == (kFree | kOpen);
+      }
+  ++evaluated_;
+  if (all_zero || all_open) return blocks_[b] = uniform_block(all_open ? 1 : 0);
+  auto stored = std::make_shared<std::uint8_t[]>(kBlockNodes);
+  std::copy(out.begin(), out.end(), stored.get());
+  stored_.push_back(stored);
+  return blocks_[b] = stored.get();
+}
+
+std::uint32_t Lattice::mask_from_neighbours(int i, int j, int k) const {
+  std::uint32_t nb = 0;
+  const int li = i & kBlockMask, lj = j & kBlockMask, lk = k & kBlockMask;
+  if (li >= 1 && lj >= 1 && lk >= 1 && li < kBlockMask && lj < kBlockMask && lk < kBlockMask) {
+    // The neighbourhood lies inside this node's block (already evaluated by cell()).
+    const std::size_t b =
+        (std::size_t(k >> kBlockBits) * std::size_t(by_) + std::size_t(j >> kBlockBits)) *
+            std::size_t(bx_) +
+        std::size_t(i >> kBlockBits);
+    const std::uint8_t* blk = blocks_[b];
+    const int c = (lk << 8) | (lj << 4) | li;
+    for (int dz = -1, bit = 0; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx, ++bit)
+          nb |= std::uint32_t(blk[c + dz * 256 + dy * 16 + dx] & kFree) << bit;
+  } else {
+    for (int dz = -1, bit = 0; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx, ++bit)
+          if (inside(i + dx, j + dy, k + dz))
+            nb |= std::uint32_t(cell(i + dx, j + dy, k + dz) & kFree) << bit;
+  }
+  std::uint32_t mask = 0;
+  for (std::size_t m = 0; m < 26; ++m)
+    mask |= std::uint32_t((nb & required_[m]) == required_[m]) << m;
+  return mask;
+}
+
+std::size_t Lattice::memory_bytes() const {
+  return sizeof(Lattice) + blocks_.size() * sizeof(const std::uint8_t*) +
+         stored_.size() * (kBlockNodes + sizeof(std::shared_ptr<const std::uint8_t[]>));
 }
 
 std::optional<std::uint32_t> Lattice::nearest_node(const Eigen::Vector3d& p) const {

@@ -161,6 +161,11 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+namespace {
+PlanResult plan_on(const shadow::Environment& env, const Lattice& lat, const PlanRequest& req,
+                   PlanWorkspace* workspace);
+}  // namespace
+
 PlanResult plan(const shadow::Environment& env, const PlanRequest& req) {
   req.vehicle.validate("plan request: vehicle");
   const auto t0 = std::chrono::steady_clock::now();
@@ -178,6 +183,18 @@ PlanResult plan(const shadow::Environment& env, const PlanRequest& req) {
 }
 
 PlanResult plan(const shadow::Environment& env, const Lattice& lat, const PlanRequest& req) {
+  return plan_on(env, lat, req, nullptr);
+}
+
+PlanResult plan(const shadow::Environment& env, const Lattice& lat, const PlanRequest& req,
+                PlanWorkspace& workspace) {
+  return plan_on(env, lat, req, &workspace);
+}
+
+namespace {
+
+PlanResult plan_on(const shadow::Environment& env, const Lattice& lat, const PlanRequest& req,
+                   PlanWorkspace* workspace) {
   req.vehicle.validate("plan request: vehicle");
   if (req.privacy) req.privacy->validate("plan request: privacy");
   const PlannerInfo& planner =
@@ -199,7 +216,7 @@ PlanResult plan(const shadow::Environment& env, const Lattice& lat, const PlanRe
   // Continuous planners need no node; 0 is never read by them.
   const auto s = planner.on_lattice ? *lat.nearest_node(req.start) : 0u;
   const auto g = planner.on_lattice ? *lat.nearest_node(req.goal) : 0u;
-  PlannerOutput out = planner.run(PlannerInput{env, lat, req, s, g});
+  PlannerOutput out = planner.run(PlannerInput{env, lat, req, s, g, workspace});
   res.planning_time_ms = ms_since(clock0);
   res.status = out.status;
   res.reason = std::move(out.reason);
@@ -217,6 +234,8 @@ PlanResult plan(const shadow::Environment& env, const Lattice& lat, const PlanRe
   res.reason = why.str();
   return res;
 }
+
+}  // namespace
 
 void to_json(nlohmann::json& j, const TimedWaypoint& w) {
   j = {{"position", {w.position.x(), w.position.y(), w.position.z()}},

@@ -25,9 +25,19 @@ std::vector<Eigen::Vector3d> positions(const Lattice& lat,
   return v;
 }
 
-bool connected(const PlannerInput& in) {
+/// A search over the input's lattice: the workspace's when plan() was given one (its arrays
+/// are reused), else a fresh one (O(1) to make; its pages are mapped as the search touches them).
+GridPath lattice_search(const PlannerInput& in, QueueKind queue, std::size_t max_expansions,
+                        double heuristic_weight) {
+  if (in.workspace)
+    return in.workspace->search(in.lattice).run(in.start, in.goal, queue, max_expansions,
+                                                 heuristic_weight);
   ShortestPathSearch sp(in.lattice);
-  return sp.run(in.start, in.goal).found;
+  return sp.run(in.start, in.goal, queue, max_expansions, heuristic_weight);
+}
+
+bool connected(const PlannerInput& in) {
+  return lattice_search(in, QueueKind::Bucket, SIZE_MAX, 1.0).found;
 }
 
 PlannerOutput found(const Lattice& lat, const std::vector<std::uint32_t>& nodes,
@@ -41,9 +51,7 @@ PlannerOutput not_connected(std::size_t expanded) {
 
 PlannerOutput shortest(const PlannerInput& in, QueueKind queue, double heuristic_weight,
                        bool smooth) {
-  ShortestPathSearch sp(in.lattice);
-  const auto gp =
-      sp.run(in.start, in.goal, queue, in.request.limits.max_expansions, heuristic_weight);
+  const auto gp = lattice_search(in, queue, in.request.limits.max_expansions, heuristic_weight);
   if (!gp.found)
     return gp.limit_hit
                ? PlannerOutput{PlanStatus::TimeOut, "expansion limit reached", {}, gp.expanded}

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "helio/planning/lattice.hpp"
+#include "helio/planning/paged_array.hpp"
 
 #include <array>
 #include <cstdint>
@@ -27,9 +28,12 @@ struct GridPath {
   std::size_t generated = 0;         ///< Successor moves examined (after pruning).
 };
 
-/// Reusable A* workspace over one lattice (arrays sized once; a generation counter avoids
-/// clearing them between searches, except once every 127 searches). Not thread-safe; use one
-/// per thread.
+/// Reusable A* workspace over one lattice. Its per-node arrays (18 bytes per node) are
+/// anonymous mappings (ZeroPagedArray): constructing one costs O(1) whatever the lattice's
+/// size, memory grows with the pages searches touch, and a generation counter in the state
+/// byte makes every earlier mark "unvisited" without clearing, except once every 127 searches
+/// (then the touched pages are given back). So a search costs the nodes it touches. Keep one
+/// per lattice and reuse it (PlanWorkspace does). Not thread-safe; use one per thread.
 ///
 /// Canonical pruning (the diagonal-first canonical ordering of Sturtevant & Rabin 2016,
 /// "Canonical Orderings on Grids", IJCAI, taken to 26-connected 3D): at a node whose 26
@@ -53,6 +57,10 @@ class ShortestPathSearch {
                std::size_t max_expansions = SIZE_MAX, double heuristic_weight = 1.0,
                bool canonical = true);
 
+  const Lattice& lattice() const { return lat_; }
+  /// Bytes of the search arrays backed by memory now (resident pages).
+  std::size_t memory_bytes() const;
+
  private:
   /// Starts a new search: marks of earlier searches become "unvisited"; returns the open mark.
   std::uint8_t begin_generation();
@@ -67,10 +75,10 @@ class ShortestPathSearch {
   // their counts are equal, and the ties the canonical pruning depends on are exact.
   using MoveCounts = std::array<std::uint32_t, 3>;
   const Lattice& lat_;
-  std::vector<MoveCounts> counts_;         // g (valid when open or closed)
-  std::vector<std::uint32_t> dirs_;        // bit m: move m is an optimal way in
-  std::vector<std::uint8_t> state_;        // 2*gen_: open, 2*gen_+1: closed, else unvisited
-  std::vector<std::uint8_t> parent_move_;  // one optimal way in, for the path
+  ZeroPagedArray<MoveCounts> counts_;         // g (valid when open or closed)
+  ZeroPagedArray<std::uint32_t> dirs_;        // bit m: move m is an optimal way in
+  ZeroPagedArray<std::uint8_t> state_;        // 2*gen_: open, 2*gen_+1: closed, else unvisited
+  ZeroPagedArray<std::uint8_t> parent_move_;  // one optimal way in, for the path
   std::uint8_t gen_ = 0;                   // in [1, 127]; wraps with one clear of state_
   bool prune_ = false;
 };

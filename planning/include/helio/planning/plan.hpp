@@ -132,4 +132,11 @@ PlanResult plan(const shadow::Environment& env, const PlanRequest& request);
 /// Plans on a lattice built beforehand (its spec wins over the request's resolution etc.).
 PlanResult plan(const shadow::Environment& env, const Lattice& lattice, const PlanRequest& request);
 
+class PlanWorkspace;  // plan_workspace.hpp
+/// The same, reusing `workspace`'s search state across calls on the same lattice: a batch of
+/// queries then costs the nodes each query touches (`helio plan --map --queries` uses it).
+/// Same results as the overload above.
+PlanResult plan(const shadow::Environment& env, const Lattice& lattice, const PlanRequest& request,
+                PlanWorkspace& workspace);
+
 }  // namespace helio::planning

@@ -5,6 +5,7 @@
 
 #include "helio/planning/lattice.hpp"
 #include "helio/planning/plan.hpp"
+#include "helio/planning/plan_workspace.hpp"
 
 #include <Eigen/Core>
 
@@ -22,6 +23,7 @@ struct PlannerInput {
   const Lattice& lattice;
   const PlanRequest& request;
   std::uint32_t start, goal;
+  PlanWorkspace* workspace = nullptr;  ///< Reused search state (plan_workspace.hpp), or null.
 };
 
 /// What an entry point returns: a status with its reason, the vertices when Found.

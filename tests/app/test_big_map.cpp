@@ -1,0 +1,268 @@
+// Batches on big voxel maps (issue 14 item 1) and the block lattice (items 1-3): exact answers
+// against an independent Dijkstra on maps of bench_bigmap's generator, reused search state
+// giving the same answers as fresh searches (across generation wraps), memory accounting, the
+// lazy lattice evaluating only what a search reads, and `helio plan --summary-only`.
+#include "app/big_map_gen.hpp"
+#include "planning/dijkstra.hpp"
+#include "support/cli.hpp"
+#include "support/files.hpp"
+
+#include "helio/planning/astar.hpp"
+#include "helio/planning/plan.hpp"
+#include "helio/planning/plan_workspace.hpp"
+#include "helio/planning/prism_scene.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <sstream>
+
+using namespace helio;
+using namespace helio::planning;
+using helio::test::BigMapKind;
+
+namespace {
+
+/// The lattice `helio plan --map` lays over a voxel map: one node per cell centre.
+LatticeSpec cell_spec(const app::VoxelGridEnvironment& env, bool lazy = false) {
+  LatticeSpec s;
+  s.resolution_m = 1;
+  s.z_min_m = 0.5;
+  s.z_max_m = env.nz() - 0.5;
+  s.lazy = lazy;
+  return s;
+}
+
+/// Independent truth from the voxel cells alone (not the Lattice): a cell is a node when free;
+/// a move is an edge when every cell of its bounding box is free; it costs its length.
+template <class Relax>
+void voxel_edges(const app::VoxelGridEnvironment& env, std::size_t u, Relax&& relax) {
+  const int nx = env.nx(), ny = env.ny(), nz = env.nz();
+  const int x = int(u % nx), y = int(u / nx % ny), z = int(u / nx / ny);
+  auto free_cell = [&](int i, int j, int k) {
+    return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz && !env.cell_occupied(i, j, k);
+  };
+  if (!free_cell(x, y, z)) return;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (!dx && !dy && !dz) continue;
+        bool ok = true;
+        for (int a = 0; a <= (dz != 0) && ok; ++a)
+          for (int b = 0; b <= (dy != 0) && ok; ++b)
+            for (int c = 0; c <= (dx != 0) && ok; ++c) ok = free_cell(x + c * dx, y + b * dy, z + a * dz);
+        if (ok)
+          relax(std::size_t((z + dz) * ny + (y + dy)) * nx + std::size_t(x + dx),
+                std::sqrt(double(dx * dx + dy * dy + dz * dz)));
+      }
+}
+
+/// Free cells picked by SplitMix64 (deterministic).
+std::vector<std::uint32_t> free_cells(const app::VoxelGridEnvironment& env, int count,
+                                      std::uint64_t seed) {
+  std::vector<std::uint32_t> out;
+  const std::size_t n = std::size_t(env.nx()) * env.ny() * env.nz();
+  while (int(out.size()) < count) {
+    const auto c = std::uint32_t(helio::test::splitmix64(seed) % n);
+    const int x = int(c % env.nx()), y = int(c / env.nx() % env.ny()), z = int(c / env.nx() / env.ny());
+    if (!env.cell_occupied(x, y, z)) out.push_back(c);
+  }
+  return out;
+}
+
+class BigMapExact : public ::testing::TestWithParam<BigMapKind> {};
+
+// plan() with a reused workspace (astar and dijkstra) against Dijkstra over the voxel cells.
+TEST_P(BigMapExact, PlanWithWorkspaceMatchesIndependentDijkstra) {
+  const auto env = helio::test::make_big_map(GetParam(), 72, 40, 30, 5);
+  const Lattice lat(*env, cell_spec(*env));
+  ASSERT_EQ(lat.size(), std::size_t(72) * 40 * 30);
+  const auto pts = free_cells(*env, 40, 99);
+  PlanWorkspace ws;
+  PlanRequest req;
+  req.objective = Objective::Length;
+  req.vehicle.z_min_m = 0.5;
+  req.vehicle.z_max_m = env->nz() - 0.5;
+  int reached = 0;
+  for (int s = 0; s < 8; ++s) {
+    const auto d = planning::test::dijkstra(lat.size(), pts[s], [&](std::size_t u, auto&& relax) {
+      voxel_edges(*env, u, relax);
+    });
+    for (int g = 8; g < 40; g += 4)
+      for (const char* planner : {"astar", "dijkstra", "smoothed_astar"}) {
+        req.planner = planner;
+        req.start = lat.position(pts[s]);
+        req.goal = lat.position(pts[g]);
+        const auto r = plan(*env, lat, req, ws);
+        if (!std::isfinite(d[pts[g]])) {
+          EXPECT_EQ(r.status, PlanStatus::NoPath) << planner;
+          continue;
+        }
+        ASSERT_EQ(r.status, PlanStatus::Found) << planner << " " << r.reason;
+        if (std::string(planner) == "smoothed_astar")  // shortcuts never lengthen the path
+          EXPECT_LE(r.metrics.path_length_m, d[pts[g]] + 1e-9);
+        else
+          EXPECT_NEAR(r.metrics.path_length_m, d[pts[g]], 1e-9) << planner;
+        ++reached;
+      }
+  }
+  EXPECT_GT(reached, 60);  // most pairs are connected: the comparison is not vacuous
+}
+
+INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave));
+
+// A reused search gives what a fresh one gives, query after query, across generation wraps
+// (one every 127 searches), for every queue kind, with and without pruning.
+TEST(BigMap, ReusedSearchEqualsFreshSearches) {
+  const auto env = helio::test::make_big_map(BigMapKind::City, 60, 36, 24, 11);
+  const Lattice lat(*env, cell_spec(*env));
+  const auto pts = free_cells(*env, 2 * 300, 3);
+  ShortestPathSearch reused(lat);
+  const QueueKind kinds[] = {QueueKind::Bucket, QueueKind::Radix, QueueKind::BinaryHeap};
+  for (int q = 0; q < 300; ++q) {
+    const QueueKind kind = kinds[q % 3];
+    const bool canonical = q % 2 == 0;
+    ShortestPathSearch fresh(lat);
+    const auto a = reused.run(pts[2 * q], pts[2 * q + 1], kind, SIZE_MAX, 1.0, canonical);
+    const auto b = fresh.run(pts[2 * q], pts[2 * q + 1], kind, SIZE_MAX, 1.0, canonical);
+    ASSERT_EQ(a.found, b.found) << "query " << q;
+    EXPECT_EQ(a.cost_m, b.cost_m) << "query " << q;
+    EXPECT_EQ(a.nodes, b.nodes) << "query " << q;
+    EXPECT_EQ(a.expanded, b.expanded) << "query " << q;
+  }
+}
+
+// The voxel map holds one bit per cell; the lattice at most a byte per node plus its block
+// table, and nothing for uniform blocks.
+TEST(BigMap, MemoryAccountingMatchesItsDefinition) {
+  const auto env = helio::test::make_big_map(BigMapKind::City, 100, 70, 50, 2);
+  const std::size_t cells = std::size_t(100) * 70 * 50;
+  EXPECT_EQ(env->memory_bytes(), sizeof(app::VoxelGridEnvironment) + (cells + 63) / 64 * 8);
+  const Lattice lat(*env, cell_spec(*env));
+  const std::size_t blocks = std::size_t(7) * 5 * 4;  // ceil(100/16) x ceil(70/16) x ceil(50/16)
+  EXPECT_EQ(lat.blocks_total(), blocks);
+  EXPECT_EQ(lat.blocks_evaluated(), blocks);
+  EXPECT_LT(lat.blocks_stored(), blocks);  // open sky above the boxes is shared
+  EXPECT_EQ(lat.memory_bytes(), sizeof(Lattice) + blocks * sizeof(void*) +
+                                    lat.blocks_stored() *
+                                        (4096 + sizeof(std::shared_ptr<const std::uint8_t[]>)));
+  EXPECT_LE(double(env->memory_bytes() + lat.memory_bytes()) / double(cells), 2.0);
+}
+
+// Lazy and eager lattices agree node by node (free, move_mask), whatever order the lazy one
+// is read in, on a voxel map and on a prism scene with clearance and extra blocked nodes.
+TEST(BigMap, LazyLatticeEqualsEager) {
+  const auto env = helio::test::make_big_map(BigMapKind::Cave, 50, 34, 40, 8);
+  const Lattice eager(*env, cell_spec(*env));
+  const Lattice lazy(*env, cell_spec(*env, true));
+  EXPECT_EQ(lazy.blocks_evaluated(), 0u);
+  std::uint64_t st = 17;
+  for (std::uint32_t q = 0; q < eager.size(); ++q) {
+    const auto v = std::uint32_t(helio::test::splitmix64(st) % eager.size());
+    ASSERT_EQ(lazy.move_mask(v), eager.move_mask(v)) << v;
+    ASSERT_EQ(lazy.free(v), eager.free(v)) << v;
+  }
+  for (std::uint32_t v = 0; v < eager.size(); ++v) ASSERT_EQ(lazy.move_mask(v), eager.move_mask(v));
+
+  PrismSceneConfig cfg;
+  cfg.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(120, 90, 60));
+  cfg.prisms.emplace_back(Eigen::Vector3d(20, 20, 0), Eigen::Vector3d(45, 38, 40));
+  cfg.prisms.emplace_back(Eigen::Vector3d(70, 50, 0), Eigen::Vector3d(90, 80, 55));
+  const PrismScene scene(cfg);
+  LatticeSpec s;
+  s.resolution_m = 2;
+  s.clearance_m = 3;
+  s.z_min_m = 4;
+  s.z_max_m = 58;
+  auto blocked = [](const Eigen::Vector3d& p) { return (p - Eigen::Vector3d(60, 30, 30)).norm() < 9; };
+  const Lattice e2(scene, s, blocked);
+  s.lazy = true;
+  const Lattice l2(scene, s, blocked);
+  for (std::uint32_t v = e2.size(); v-- > 0;) {
+    ASSERT_EQ(l2.free(v), e2.free(v)) << v;
+    ASSERT_EQ(l2.move_mask(v), e2.move_mask(v)) << v;
+  }
+}
+
+// A lazy lattice over an 11.4 km x 6.1 km city at 2 m and 40 .. 120 m (about 700 M nodes)
+// evaluates nothing up front, and a short search evaluates only blocks near its path.
+TEST(BigMap, LazyLatticeOnAHugeCityTouchesOnlyWhatTheSearchReads) {
+  PrismSceneConfig cfg;
+  cfg.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(11400, 6100, 150));
+  cfg.prisms.emplace_back(Eigen::Vector3d(5050, 3000, 0), Eigen::Vector3d(5070, 3100, 100));
+  const PrismScene scene(cfg);
+  LatticeSpec s;
+  s.resolution_m = 2;
+  s.z_min_m = 40;
+  s.z_max_m = 120;
+  s.lazy = true;
+  const Lattice lat(scene, s);
+  EXPECT_GT(double(lat.size()), 7e8);
+  EXPECT_EQ(lat.blocks_evaluated(), 0u);
+  const std::size_t table_bytes = lat.memory_bytes();
+  EXPECT_LE(table_bytes, sizeof(Lattice) + lat.blocks_total() * sizeof(void*));
+
+  const auto a = *lat.nearest_node({5000, 3050, 60}), b = *lat.nearest_node({5120, 3050, 60});
+  PlanWorkspace ws;
+  const auto gp = ws.search(lat).run(a, b);
+  ASSERT_TRUE(gp.found);
+  // Around the wall (x 5050..5070, y 3000..3100 up to 100 m): longer than the straight 120 m.
+  EXPECT_GT(gp.cost_m, 120.0);
+  // Blocks read: those holding expanded nodes and their neighbours' blocks (each 32 m wide),
+  // a few hundred of the lattice's 200 000.
+  EXPECT_GT(lat.blocks_evaluated(), 0u);
+  EXPECT_LT(lat.blocks_evaluated(), 400u);
+  EXPECT_LT(lat.memory_bytes(), table_bytes + 400 * (4096 + 16));
+  // Search state: pages touched only (4 KiB each), far below 18 bytes per node.
+  EXPECT_LT(ws.memory_bytes(), std::size_t(200) << 20);
+  EXPECT_LT(double(ws.memory_bytes()), 0.02 * 18.0 * lat.size());
+}
+
+// `helio plan --map FILE --queries FILE --summary-only`: one JSON object per line with the
+// summary and no path; the lengths equal those printed with the path, and Dijkstra's.
+TEST(BigMap, CliSummaryOnlyPrintsSummariesWithoutPaths) {
+  const auto env = helio::test::make_big_map(BigMapKind::City, 40, 30, 20, 4);
+  helio::test::TempDir dir("helio_bigmap_");
+  std::ostringstream map;
+  map << "voxel 40 30 20\n";
+  for (int z = 0; z < 20; ++z)
+    for (int y = 0; y < 30; ++y)
+      for (int x = 0; x < 40; ++x)
+        if (env->cell_occupied(x, y, z)) map << x << " " << y << " " << z << "\n";
+  const auto map_file = dir.write("city.3dmap", map.str());
+  const auto pts = free_cells(*env, 6, 21);
+  std::ostringstream qs;
+  auto cell = [&](std::uint32_t c) {
+    std::ostringstream o;
+    o << c % 40 << " " << c / 40 % 30 << " " << c / 1200;
+    return o.str();
+  };
+  for (int q = 0; q < 3; ++q) qs << cell(pts[2 * q]) << " " << cell(pts[2 * q + 1]) << "\n";
+  const auto q_file = dir.write("queries.txt", qs.str());
+  const std::string args = "plan --map " + map_file.string() + " --queries " + q_file.string();
+  const auto brief = helio::test::run_cli(args + " --summary-only");
+  const auto full = helio::test::run_cli(args);
+  ASSERT_TRUE(brief.exit_code == 0 || brief.exit_code == 1) << brief.err;
+  std::istringstream bl(brief.out), fl(full.out);
+  std::string b, f;
+  int lines = 0;
+  const std::size_t n = std::size_t(40) * 30 * 20;
+  for (; std::getline(bl, b) && std::getline(fl, f); ++lines) {
+    const auto jb = nlohmann::json::parse(b), jf = nlohmann::json::parse(f);
+    EXPECT_FALSE(jb.contains("path"));
+    EXPECT_TRUE(jf.contains("path"));
+    ASSERT_TRUE(jb["summary"].contains("path_length_m"));
+    EXPECT_EQ(jb["summary"]["path_length_m"], jf["summary"]["path_length_m"]);
+    const auto d = planning::test::dijkstra(n, pts[2 * lines], [&](std::size_t u, auto&& relax) {
+      voxel_edges(*env, u, relax);
+    });
+    if (jb["status"] == "found")
+      EXPECT_NEAR(jb["summary"]["path_length_m"].get<double>(), d[pts[2 * lines + 1]], 1e-9);
+    else
+      EXPECT_FALSE(std::isfinite(d[pts[2 * lines + 1]]));
+  }
+  EXPECT_EQ(lines, 3);
+}
+
+}  // namespace
