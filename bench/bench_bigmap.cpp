@@ -208,15 +208,18 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
     const auto few = std::vector(pairs.begin(), pairs.begin() + std::min<std::size_t>(40, pairs.size()));
     run_plan(*env, lat, few, nullptr, l2, fail).print("astar, no workspace (first 40 queries)");
   }
+  std::printf("  answers differing between runs or not found: %d\n", fail);
+  // Before the emulation below, which maps 18 bytes per node on purpose.
+  std::printf("  peak RSS so far (map generation and the flood for the queries included): "
+              "%.0f MiB\n", peak_rss_mib());
   std::printf("  before (dense search arrays zeroed per query): + %.1f ms per query\n",
               before_overhead_ms(lat.size(), 3));
-  std::printf("  answers differing between runs or not found: %d\n", fail);
-  std::printf("  peak RSS so far: %.0f MiB\n", peak_rss_mib());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress visible when redirected
   int nx = 896, ny = 390, nz = 255, nq = 300;
   std::string kind = "both";
   for (int i = 1; i + 1 < argc; i += 2) {
