@@ -16,6 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <queue>
+#include <unordered_map>
 #include <sstream>
 
 using namespace helio;
@@ -111,6 +113,60 @@ TEST_P(BigMapExact, PlanWithWorkspaceMatchesIndependentDijkstra) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave));
+
+/// Dijkstra over the voxel cells from s, stopped when t is settled (hash map: on the full-size
+/// map only the settled ball is stored). Infinite when t is unreachable.
+double dijkstra_to(const app::VoxelGridEnvironment& env, std::size_t s, std::size_t t) {
+  std::unordered_map<std::size_t, double> d{{s, 0.0}};
+  using E = std::pair<double, std::size_t>;
+  std::priority_queue<E, std::vector<E>, std::greater<>> q;
+  q.emplace(0.0, s);
+  while (!q.empty()) {
+    const auto [du, u] = q.top();
+    q.pop();
+    if (du > d[u]) continue;
+    if (u == t) return du;
+    voxel_edges(env, u, [&, from = du](std::size_t v, double w) {
+      const auto it = d.find(v);
+      if (it == d.end() || from + w < it->second) {
+        d[v] = from + w;
+        q.emplace(from + w, v);
+      }
+    });
+  }
+  return INFINITY;
+}
+
+// The full-size maps (896 x 390 x 255), a handful of short queries each, on a lazy lattice
+// (only the blocks the searches read are evaluated), against the early-exit Dijkstra.
+TEST_P(BigMapExact, FullSizeMapShortQueriesMatchDijkstra) {
+  const auto env = helio::test::make_big_map(GetParam(), 896, 390, 255, 20261222);
+  const Lattice lat(*env, cell_spec(*env, true));
+  PlanWorkspace ws;
+  std::uint64_t st = 31;
+  int found = 0;
+  for (int q = 0; q < 6; ++q) {
+    const auto s = free_cells(*env, 1, st + q)[0];
+    const auto c = lat.coords(s);
+    std::uint32_t g = s;
+    for (int tries = 0; tries < 1000 && g == s; ++tries) {  // a free cell within 12 cells
+      const int x = c.x() + helio::test::rand_int(st, -12, 12);
+      const int y = c.y() + helio::test::rand_int(st, -12, 12);
+      const int z = c.z() + helio::test::rand_int(st, -12, 12);
+      if (lat.inside(x, y, z) && !env->cell_occupied(x, y, z)) g = lat.index(x, y, z);
+    }
+    ASSERT_NE(g, s);
+    const double d = dijkstra_to(*env, s, g);
+    const auto gp = ws.search(lat).run(s, g);
+    ASSERT_EQ(gp.found, std::isfinite(d)) << q;
+    if (gp.found) {
+      EXPECT_NEAR(gp.cost_m, d, 1e-9) << q;
+      ++found;
+    }
+  }
+  EXPECT_GT(found, 2);
+  EXPECT_LT(lat.blocks_evaluated(), lat.blocks_total() / 4);
+}
 
 // A reused search gives what a fresh one gives, query after query, across generation wraps
 // (one every 127 searches), for every queue kind, with and without pruning.
