@@ -90,7 +90,9 @@ Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
         }
     required_[m] = bits;
   }
-  if (!spec.lazy)
+  // Past kAutoLazyNodes an eager lattice would spend minutes and gigabytes on nodes no search
+  // reaches (a city at 2 m is ~10^9 nodes), so it is lazy whatever the spec says.
+  if (!spec.lazy && size_ <= kAutoLazyNodes)
     for (std::size_t blk = 0; blk < blocks_.size(); ++blk) evaluate_block(blk);
 }
 

@@ -273,6 +273,14 @@ TEST(BigMap, LazyLatticeOnAHugeCityTouchesOnlyWhatTheSearchReads) {
   // Search state: pages touched only (4 KiB each), far below 18 bytes per node.
   EXPECT_LT(ws.memory_bytes(), std::size_t(200) << 20);
   EXPECT_LT(double(ws.memory_bytes()), 0.02 * 18.0 * lat.size());
+
+  // Asked for an eager lattice, one this size is lazy all the same (kAutoLazyNodes).
+  s.lazy = false;
+  const Lattice auto_lazy(scene, s);
+  ASSERT_GT(auto_lazy.size(), kAutoLazyNodes);
+  EXPECT_EQ(auto_lazy.blocks_evaluated(), 0u);
+  EXPECT_TRUE(auto_lazy.free(a));
+  EXPECT_GT(auto_lazy.blocks_evaluated(), 0u);
 }
 
 // `helio plan --map FILE --queries FILE --summary-only`: one JSON object per line with the

@@ -23,8 +23,13 @@ struct LatticeSpec {
   double z_min_m = 40.0;      ///< Altitude band, m; layers z_min + k * resolution <= z_max.
   double z_max_m = 200.0;
   /// Evaluate node blocks on first access instead of in the constructor (see Lattice).
+  /// Lattices of more than kAutoLazyNodes nodes are lazy whatever this says.
   bool lazy = false;
 };
+
+/// Node count above which a Lattice is always lazy (2^27, about 134 M nodes: the eager build
+/// of a 896 x 390 x 255 voxel map, 89 M nodes, takes ~4 s; a city at 2 m has ~10^9 nodes).
+inline constexpr std::uint32_t kAutoLazyNodes = 1u << 27;
 
 /// One of the 26 lattice moves.
 struct Move {
@@ -49,7 +54,7 @@ const std::array<Move, 26>& lattice_moves();
 /// the lattice costs at most 1 byte per node plus 8 bytes per 4096 nodes, and much less over
 /// solid ground and open sky.
 ///
-/// Eager (default): every block is evaluated in the constructor (env.occupied, clearance and
+/// Eager (default up to kAutoLazyNodes nodes): every block is evaluated in the constructor (env.occupied, clearance and
 /// extra_blocked at every node and at the one-node shell around each block). Lazy
 /// (LatticeSpec::lazy): nothing is evaluated up front; a block is evaluated on the first
 /// free()/move_mask() that reads it, so the lattice's memory and set-up cost follow the region
