@@ -2,6 +2,7 @@
 #include "helio/planning/planner_registry.hpp"
 
 #include "helio/mapping/errors.hpp"
+#include "helio/planning/any_angle.hpp"
 #include "helio/planning/astar.hpp"
 #include "helio/planning/energy_planners.hpp"
 #include "helio/planning/privacy.hpp"
@@ -109,11 +110,21 @@ PlannerOutput label_search(const PlannerInput& in, LabelSearch search, const cha
 constexpr const char* kFloorBroken =
     "every path breaks the energy floor E_min (within the horizon)";
 
+// The lattice optimum, then the best any-angle candidate built from it, the other objective's
+// lattice optimum and the shortest walk (any_angle.hpp): never worse than the lattice optimum,
+// which is one of the candidates. Both planners choose from the same candidates, so
+// energy_optimal never has less battery than time_optimal, nor time_optimal a longer flight.
 PlannerOutput run_energy_optimal(const PlannerInput& in) {
-  return label_search(in, energy_optimal, kFloorBroken);
+  PlannerOutput own = label_search(in, energy_optimal, kFloorBroken);
+  if (own.status != PlanStatus::Found && own.status != PlanStatus::InfeasibleEnergy) return own;
+  return any_angle_refine(in, std::move(own), label_search(in, time_optimal, kFloorBroken),
+                          AnyAngleObjective::Energy);
 }
 PlannerOutput run_time_optimal(const PlannerInput& in) {
-  return label_search(in, time_optimal, kFloorBroken);
+  PlannerOutput own = label_search(in, time_optimal, kFloorBroken);
+  if (own.status != PlanStatus::Found && own.status != PlanStatus::InfeasibleEnergy) return own;
+  return any_angle_refine(in, std::move(own), label_search(in, energy_optimal, kFloorBroken),
+                          AnyAngleObjective::Time);
 }
 PlannerOutput run_time_heuristic(const PlannerInput& in) {
   return label_search(in, time_heuristic,
@@ -152,7 +163,9 @@ const std::vector<PlannerInfo>& planner_registry() {
        true,
        false,
        true,
-       "most battery left at the goal, exact (label-correcting search)",
+       "most battery left at the goal: exact over lattice walks (label-correcting search), "
+       "then any-angle: line-of-sight subsequences (DP) and vertex shifting of the lattice "
+       "optima and the shortest walk",
        run_energy_optimal},
       {"time_optimal",
        {O::Time},
@@ -160,7 +173,8 @@ const std::vector<PlannerInfo>& planner_registry() {
        true,
        false,
        true,
-       "least flight time with battery >= E_min, exact (resource-constrained search)",
+       "least flight time with battery >= E_min: exact over lattice walks (resource-"
+       "constrained search), then the same any-angle candidates as energy_optimal",
        run_time_optimal},
       {"time_heuristic",
        {O::Time},
