@@ -213,8 +213,10 @@ TEST(AnyAngle, NeverWorseThanTheWalkWithTimeDependentShadows) {
 
 namespace {
 
-/// A random city block: 60 x 40 m ... 140 x 90 m, up to 40 m high, 3 to 9 prisms (some above
-/// the band), a low sun from a random azimuth (long shadows), lattice at 4 m over 8..32 m.
+/// A random city block at 2 m: 100 x 70 m ... 180 x 130 m, 3 to 9 prisms up to 40 m high (some
+/// above the band) with faces on lattice cell faces (multiples of 2 m; tops half a layer above
+/// a layer), so that the lattice's free cells are the free space; a low sun from a random
+/// azimuth (long shadows); band 8..32 m.
 struct RandomScene {
   PrismSceneConfig cfg;
   PlanRequest req;
@@ -222,20 +224,23 @@ struct RandomScene {
 
 RandomScene random_scene(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(0, 1);
+  auto cells = [&](double lo, double hi) {
+    return 2.0 * std::floor((lo + (hi - lo) * u(rng)) / 2);
+  };
   RandomScene s;
-  const double w = 60 + 80 * u(rng), h = 40 + 50 * u(rng);
+  const double w = cells(100, 180), h = cells(70, 130);
   s.cfg.bounds = Eigen::AlignedBox3d(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(w, h, 40));
   const int count = 3 + int(rng() % 7);
   for (int k = 0; k < count; ++k) {
-    const double x = w * u(rng), y = h * u(rng), sx = 6 + 20 * u(rng), sy = 6 + 20 * u(rng);
-    const double top = 5 + 35 * u(rng);
+    const double x = cells(0, w), y = cells(0, h), sx = 2 * cells(4, 20), sy = 2 * cells(4, 20);
+    const double top = 9 + 2 * std::floor(15 * u(rng));  // 9, 11, ..., 37 m: cell faces
     s.cfg.prisms.emplace_back(Eigen::Vector3d(x - sx / 2, y - sy / 2, 0),
                               Eigen::Vector3d(x + sx / 2, y + sy / 2, top));
   }
   const double az = 2 * M_PI * u(rng), el = (15 + 40 * u(rng)) * M_PI / 180;
   s.cfg.sun_direction =
       Eigen::Vector3d(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
-  s.req.resolution_m = 4;
+  s.req.resolution_m = 2;
   s.req.vehicle.z_min_m = 8;
   s.req.vehicle.z_max_m = 32;
   s.req.limits.sampling_time_s = 0.1;
@@ -307,14 +312,6 @@ TEST(AnyAngle, EnergyAndTimeOptimalWinTheCompareTableOnRandomScenes) {
       EXPECT_GE(r.metrics.flight_time_s, t.metrics.flight_time_s * (1 - kMargin))
           << "scene " << scenes << ": " << name << " " << r.metrics.flight_time_s
           << " s vs time_optimal " << t.metrics.flight_time_s << " s";
-    }
-    if (getenv("DEBUG_SCENE") && scenes == atoi(getenv("DEBUG_SCENE"))) {
-      for (auto& pr : s.cfg.prisms) std::printf("prism %.1f %.1f %.1f / %.1f %.1f %.1f\n", pr.min().x(), pr.min().y(), pr.min().z(), pr.max().x(), pr.max().y(), pr.max().z());
-      for (const char* nm : {"energy_optimal", "time_optimal", "rrtstar", "smoothed_astar"}) {
-        std::printf("%s:", nm);
-        for (auto& w : by[nm].path) std::printf(" (%.2f %.2f %.2f)", w.position.x(), w.position.y(), w.position.z());
-        std::printf(" t=%.4f e=%.4f\n", by[nm].metrics.flight_time_s, by[nm].metrics.net_energy_j);
-      }
     }
     if (!any_feasible) continue;
     // The lattice optimum is one candidate: never worse than it.
