@@ -4,8 +4,10 @@
 #include "helio/planning/energy.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+#include <queue>
 
 namespace helio::planning {
 namespace {
@@ -374,6 +376,58 @@ AnyAngleChoice choose_any_angle(const Lattice& lattice,
   return best;
 }
 
+std::vector<std::uint32_t> lazy_theta_star(const Lattice& lat, const VehicleParams& vp,
+                                           std::uint32_t s, std::uint32_t g) {
+  // Lazy Theta* (Nash, Koenig & Tovey 2010): a successor inherits its parent's parent on the
+  // assumption of line of sight; the check is made once, when the node is expanded, and on
+  // failure the best closed lattice neighbour becomes the parent.
+  auto cost = [&](std::uint32_t a, std::uint32_t b) {
+    const Eigen::Vector3d d = lat.position(b) - lat.position(a);
+    return segment_cost(vp, std::hypot(d.x(), d.y()), d.z()).duration_s;
+  };
+  std::vector<double> gv(lat.size(), kInf);
+  std::vector<std::uint32_t> parent(lat.size(), 0);
+  std::vector<std::uint8_t> closed(lat.size(), 0);
+  using QE = std::pair<double, std::uint32_t>;
+  std::priority_queue<QE, std::vector<QE>, std::greater<>> q;
+  gv[s] = 0;
+  parent[s] = s;
+  q.emplace(cost(s, g), s);
+  while (!q.empty()) {
+    const std::uint32_t u = q.top().second;
+    q.pop();
+    if (closed[u]) continue;
+    closed[u] = 1;
+    if (parent[u] != u && !lat.line_of_sight(parent[u], u)) {
+      gv[u] = kInf;  // SetVertex: the best closed neighbour (one exists: u was reached from one)
+      for (int m = 0; m < 26; ++m) {
+        if (!(lat.move_mask(u) & (1u << m))) continue;
+        const auto w = static_cast<std::uint32_t>(std::int64_t(u) + lat.offset(m));
+        if (closed[w] && gv[w] + cost(w, u) < gv[u]) gv[u] = gv[w] + cost(w, u), parent[u] = w;
+      }
+    }
+    if (u == g) break;
+    std::uint32_t mask = lat.move_mask(u);
+    while (mask) {
+      const int m = std::countr_zero(mask);
+      mask &= mask - 1;
+      const auto v = static_cast<std::uint32_t>(std::int64_t(u) + lat.offset(m));
+      if (closed[v]) continue;
+      const std::uint32_t p = parent[u];
+      const double nv = gv[p] + cost(p, v);
+      if (!(nv < gv[v])) continue;
+      gv[v] = nv;
+      parent[v] = p;
+      q.emplace(nv + cost(v, g), v);
+    }
+  }
+  if (!closed[g]) return {};
+  std::vector<std::uint32_t> path{g};
+  while (path.back() != s) path.push_back(parent[path.back()]);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
 namespace {
 
 std::vector<std::uint32_t> nodes_of(const Lattice& lat, const PlannerOutput& out) {
@@ -392,8 +446,10 @@ PlannerOutput any_angle_refine(const PlannerInput& in, PlannerOutput own,
   ShortestPathSearch sp(lat);
   const GridPath gp =
       sp.run(in.start, in.goal, QueueKind::Bucket, in.request.limits.max_expansions);
+  const std::vector<std::uint32_t> none;
   const std::vector<std::vector<std::uint32_t>> walks = {
-      nodes_of(lat, own), nodes_of(lat, other), gp.found ? gp.nodes : std::vector<std::uint32_t>{}};
+      nodes_of(lat, own), nodes_of(lat, other), gp.found ? gp.nodes : none,
+      gp.found ? lazy_theta_star(lat, in.request.vehicle, in.start, in.goal) : none};
   const SegmentEvaluator eval(in.env, in.request.vehicle, in.request.departure,
                               evaluation_piece_m(lat.resolution()));
   const AnyAngleChoice choice =

@@ -30,25 +30,6 @@ namespace {
 
 constexpr double kMargin = 0.005;  // the 0.5 %
 
-/// Known failures of the 0.5 % claim, each with the margin it is held to instead, so that it
-/// cannot grow unnoticed (docs/planning.md, "Any-angle post-processing", bounds): on
-/// berlin_dynamic (one 30 m layer at 4 m with a 6 m clearance) RRT* passes street corners
-/// closer than lattice nodes can, and flew 1.2 % shorter (612.8 J against 620.4 J, 85.1 s
-/// against 86.2 s) when measured. RRT* runs for a wall-clock time, so its margin is 2.5 %.
-/// This is a gap of the planner, not of the test: it needs vertices off the lattice nodes.
-struct KnownGap {
-  const char* scenario;
-  const char* planner;
-  double margin;
-};
-constexpr KnownGap kKnownGaps[] = {{"berlin_dynamic.json", "rrtstar", 0.025}};
-
-double margin_for(const fs::path& file, const std::string& planner) {
-  for (const auto& g : kKnownGaps)
-    if (file.filename() == g.scenario && planner == g.planner) return g.margin;
-  return kMargin;
-}
-
 MissionScenario load_any(const fs::path& file) {
   const auto j = nlohmann::json::parse(helio::test::read_file(file));
   if (j.contains("avoidance")) return helio::avoidance::load_dynamic_scenario(file).mission;
@@ -90,11 +71,10 @@ void expect_optimal_planners_win(const fs::path& file) {
     if (!feasible(r)) continue;
     ASSERT_TRUE(feasible(e)) << file << ": " << name << " is feasible, energy_optimal not";
     ASSERT_TRUE(feasible(t)) << file << ": " << name << " is feasible, time_optimal not";
-    const double margin = margin_for(file, name);
-    EXPECT_GE(r.metrics.net_energy_j, e.metrics.net_energy_j * (1 - margin))
+    EXPECT_GE(r.metrics.net_energy_j, e.metrics.net_energy_j * (1 - kMargin))
         << file << ": " << name << " " << r.metrics.net_energy_j << " J vs energy_optimal "
         << e.metrics.net_energy_j << " J";
-    EXPECT_GE(r.metrics.flight_time_s, t.metrics.flight_time_s * (1 - margin))
+    EXPECT_GE(r.metrics.flight_time_s, t.metrics.flight_time_s * (1 - kMargin))
         << file << ": " << name << " " << r.metrics.flight_time_s << " s vs time_optimal "
         << t.metrics.flight_time_s << " s";
   }

@@ -146,6 +146,13 @@ AnyAngleChoice choose_any_angle(const Lattice& lattice,
                                 const std::vector<std::vector<std::uint32_t>>& candidates,
                                 const SegmentEvaluator& eval, AnyAngleObjective objective);
 
+/// Lazy Theta* (Nash, Koenig & Tovey 2010) from s to g on the lattice with the phase model's
+/// flight time (segment_cost) as the cost: an any-angle path whose consecutive vertices are in
+/// line of sight, another candidate walk for the planners (it can find a route that is longer
+/// on the lattice but shorter at any angle). Empty when g is not reached.
+std::vector<std::uint32_t> lazy_theta_star(const Lattice& lattice, const VehicleParams& vehicle,
+                                           std::uint32_t s, std::uint32_t g);
+
 /// The piece length plan() evaluates every path with: one lattice edge, sqrt(3) x resolution,
 /// plus rounding slack (plan.cpp; AnyAngle.PlanReportsTheNumbersTheDpComputed checks that
 /// plan()'s metrics equal the DP's to the last bit).
