@@ -67,7 +67,7 @@ AnyAnglePath energy_dp(const Lattice& lat, const std::vector<std::uint32_t>& wal
       if (j > i + 1 && !lat.line_of_sight(walk[i], walk[j])) continue;
       FlightState s = state[i];
       ++out.segments_evaluated;
-      if (!eval.fly(pos[i], pos[j], s) || !(s.battery_j > best[j])) continue;
+      if (!eval.fly(pos[i], pos[j], s, best[j]) || !(s.battery_j > best[j])) continue;
       best[j] = s.battery_j;
       state[j] = s;
       parent[j] = i;
@@ -153,9 +153,14 @@ AnyAnglePath time_dp(const Lattice& lat, const std::vector<std::uint32_t>& walk,
         if (ub < emin - tol || dominated(fronts[j], from.time_s + tau, ub, tol)) continue;
         if (los < 0) los = lat.line_of_sight(walk[i], walk[j]) ? 1 : 0;
         if (los == 0) break;
+        // The most battery among labels at j arriving no later: a label not above it is
+        // dominated, so the flight can stop as soon as it cannot end above it.
+        double beat = -kInf;
+        for (const auto& m : fronts[j])
+          if (m.s.time_s <= from.time_s + tau) beat = std::max(beat, m.s.battery_j);
         FlightState s = from;
         ++out.segments_evaluated;
-        if (!eval.fly(pos[i], pos[j], s) || dominated(fronts[j], s.time_s, s.battery_j, tol))
+        if (!eval.fly(pos[i], pos[j], s, beat) || dominated(fronts[j], s.time_s, s.battery_j, tol))
           continue;
         insert_label(fronts[j], TimeLabel{s, i, li}, tol, opt.max_time_labels);
       }
@@ -232,8 +237,8 @@ double SegmentEvaluator::power(const Eigen::Vector3d& p, double heading, double 
 }
 
 // The loop of evaluate_path (plan.cpp) for one segment, operation for operation.
-bool SegmentEvaluator::fly(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                           FlightState& s) const {
+bool SegmentEvaluator::fly(const Eigen::Vector3d& a, const Eigen::Vector3d& b, FlightState& s,
+                           double beat_j) const {
   const Eigen::Vector3d d = b - a;
   const double len = d.norm();
   const double dh = std::hypot(d.x(), d.y());
@@ -250,6 +255,8 @@ bool SegmentEvaluator::fly(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
     const double gain = 0.5 * dt * (p0 + p1);
     bat = battery_step(bat, de - gain, cap);
     if (bat < emin) return false;
+    // Give up once even full sun on the rest cannot end above beat_j (the caller's best).
+    if (beat_j > -kInf && bat - (n - k) * (de - dt * max_power_w_) <= beat_j) return false;
     t += dt;
     p0 = p1;
   }

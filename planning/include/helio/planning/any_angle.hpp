@@ -28,6 +28,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace helio::planning {
@@ -46,8 +47,10 @@ class SegmentEvaluator {
                    shadow::UtcTime departure, double max_piece_m);
 
   /// Flies a -> b from s (updated in place). False when the battery falls below E_min after
-  /// some piece (s is then the state at the segment's end, not meaningful).
-  bool fly(const Eigen::Vector3d& a, const Eigen::Vector3d& b, FlightState& s) const;
+  /// some piece, or (beat_j > -inf) as soon as the battery cannot end above beat_j even with
+  /// the largest harvest on the remaining pieces; s is then not meaningful.
+  bool fly(const Eigen::Vector3d& a, const Eigen::Vector3d& b, FlightState& s,
+           double beat_j = -std::numeric_limits<double>::infinity()) const;
 
   /// Upper bound on the battery after a -> b from battery b0, J: min(capacity, b0 -
   /// consumption + duration * the largest harvest power). No environment query. +inf harvest
