@@ -104,17 +104,18 @@ struct Stats {
     ++n;
   }
   void print(const char* what) const {
-    std::printf("  %-44s mean search %8.2f ms  mean per query %8.2f ms  max %8.1f ms  "
-                "mean expanded %9.0f\n",
-                what, search_ms / double(n), query_ms / double(n), max_query_ms,
-                double(expanded) / double(n));
+    std::printf(
+        "  %-44s mean search %8.2f ms  mean per query %8.2f ms  max %8.1f ms  "
+        "mean expanded %9.0f\n",
+        what, search_ms / double(n), query_ms / double(n), max_query_ms,
+        double(expanded) / double(n));
   }
 };
 
 /// plan() over the pairs; lengths[i] gets each path's length (m), compared across runs.
 Stats run_plan(const shadow::Environment& env, const Lattice& lat,
-               const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
-               PlanWorkspace* ws, std::vector<double>& lengths, int& failures) {
+               const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs, PlanWorkspace* ws,
+               std::vector<double>& lengths, int& failures) {
   Stats st;
   PlanRequest req = base_request(env);
   for (std::size_t i = 0; i < pairs.size(); ++i) {
@@ -124,22 +125,25 @@ Stats run_plan(const shadow::Environment& env, const Lattice& lat,
     const PlanResult r = ws ? plan(env, lat, req, *ws) : plan(env, lat, req);
     st.add(r.planning_time_ms, ms_since(t0), r.nodes_expanded);
     if (r.status != PlanStatus::Found) ++failures;
-    if (lengths.size() <= i) lengths.push_back(r.metrics.path_length_m);
-    else if (std::abs(lengths[i] - r.metrics.path_length_m) > 1e-6) ++failures;
+    if (lengths.size() <= i)
+      lengths.push_back(r.metrics.path_length_m);
+    else if (std::abs(lengths[i] - r.metrics.path_length_m) > 1e-6)
+      ++failures;
   }
   return st;
 }
 
 /// The baseline: binary-heap A* without pruning, reused search; its lattice costs checked
 /// against the path lengths of the first run (a path's length is its lattice cost).
-Stats run_heap(const Lattice& lat, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
+Stats run_heap(const Lattice& lat,
+               const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
                const std::vector<double>& lengths, int& failures) {
   Stats st;
   ShortestPathSearch sp(lat);
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto gp = sp.run(pairs[i].first, pairs[i].second, QueueKind::BinaryHeap, SIZE_MAX, 1.0,
-                           false);
+    const auto gp =
+        sp.run(pairs[i].first, pairs[i].second, QueueKind::BinaryHeap, SIZE_MAX, 1.0, false);
     const double ms = ms_since(t0);
     st.add(ms, ms, gp.expanded);
     if (!gp.found || std::abs(gp.cost_m - lengths[i]) > 1e-6 * std::max(1.0, lengths[i]))
@@ -172,15 +176,17 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
   const Lattice lat(*env, lattice_spec_for(base));
   const double lat_ms = ms_since(t1);
   const double cells = double(nx) * ny * nz;
-  std::printf("%s map %d x %d x %d: %zu occupied cells (%.1f %%), generated in %.0f ms, eager "
-              "lattice (%u nodes) in %.0f ms\n",
-              name, nx, ny, nz, env->occupied_cells(), 100.0 * double(env->occupied_cells()) / cells,
-              gen_ms, lat.size(), lat_ms);
-  std::printf("  map memory: environment %.3f + lattice %.3f = %.3f bytes per cell "
-              "(%zu of %zu blocks stored)\n",
-              double(env->memory_bytes()) / cells, double(lat.memory_bytes()) / cells,
-              double(env->memory_bytes() + lat.memory_bytes()) / cells, lat.blocks_stored(),
-              lat.blocks_total());
+  std::printf(
+      "%s map %d x %d x %d: %zu occupied cells (%.1f %%), generated in %.0f ms, eager "
+      "lattice (%u nodes) in %.0f ms\n",
+      name, nx, ny, nz, env->occupied_cells(), 100.0 * double(env->occupied_cells()) / cells,
+      gen_ms, lat.size(), lat_ms);
+  std::printf(
+      "  map memory: environment %.3f + lattice %.3f = %.3f bytes per cell "
+      "(%zu of %zu blocks stored)\n",
+      double(env->memory_bytes()) / cells, double(lat.memory_bytes()) / cells,
+      double(env->memory_bytes() + lat.memory_bytes()) / cells, lat.blocks_stored(),
+      lat.blocks_total());
   const auto pairs = solvable_pairs(lat, nq, 7);
   std::vector<double> lengths;
   int fail = 0;
@@ -197,21 +203,24 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
     PlanWorkspace lws;
     run_plan(*env, lazy, pairs, &lws, lengths, fail)
         .print("astar, reused PlanWorkspace, lazy lattice");
-    std::printf("    lazy lattice: made in %.3f ms; after the batch %zu of %zu blocks evaluated, "
-                "%.3f bytes per cell\n",
-                make_ms, lazy.blocks_evaluated(), lazy.blocks_total(),
-                double(lazy.memory_bytes()) / cells);
+    std::printf(
+        "    lazy lattice: made in %.3f ms; after the batch %zu of %zu blocks evaluated, "
+        "%.3f bytes per cell\n",
+        make_ms, lazy.blocks_evaluated(), lazy.blocks_total(), double(lazy.memory_bytes()) / cells);
   }
   run_heap(lat, pairs, lengths, fail).print("plain A*: binary heap, no pruning, reused");
   {
     std::vector<double> l2 = lengths;
-    const auto few = std::vector(pairs.begin(), pairs.begin() + std::min<std::size_t>(40, pairs.size()));
+    const auto few =
+        std::vector(pairs.begin(), pairs.begin() + std::min<std::size_t>(40, pairs.size()));
     run_plan(*env, lat, few, nullptr, l2, fail).print("astar, no workspace (first 40 queries)");
   }
   std::printf("  answers differing between runs or not found: %d\n", fail);
   // Before the emulation below, which maps 18 bytes per node on purpose.
-  std::printf("  peak RSS so far (map generation and the flood for the queries included): "
-              "%.0f MiB\n", peak_rss_mib());
+  std::printf(
+      "  peak RSS so far (map generation and the flood for the queries included): "
+      "%.0f MiB\n",
+      peak_rss_mib());
   std::printf("  before (dense search arrays zeroed per query): + %.1f ms per query\n",
               before_overhead_ms(lat.size(), 3));
 }
@@ -225,11 +234,16 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     const int v = std::atoi(argv[i + 1]);
-    if (a == "--queries") nq = v;
-    else if (a == "--nx") nx = v;
-    else if (a == "--ny") ny = v;
-    else if (a == "--nz") nz = v;
-    else if (a == "--kind") kind = argv[i + 1];
+    if (a == "--queries")
+      nq = v;
+    else if (a == "--nx")
+      nx = v;
+    else if (a == "--ny")
+      ny = v;
+    else if (a == "--nz")
+      nz = v;
+    else if (a == "--kind")
+      kind = argv[i + 1];
     else {
       std::fprintf(stderr, "bench_bigmap: unknown option %s\n", a.c_str());
       return 2;

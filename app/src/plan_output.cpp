@@ -34,10 +34,10 @@ json summary_object(const PlanResult& r, const std::string& scenario, shadow::Ut
 }
 
 // The shadow-passage plot: the shadow each path meets, at its altitude and at its time.
-constexpr int kPassageGridCells = 240;      ///< Shadow cells along the map's longer side.
-constexpr double kPassageCorridorM = 120;   ///< Shadow drawn within this distance of the path.
-constexpr double kPassageSampleM = 2;       ///< Spacing of the path samples, m.
-constexpr double kPassagePanelPx = 430;     ///< Largest frame height of each map panel.
+constexpr int kPassageGridCells = 240;     ///< Shadow cells along the map's longer side.
+constexpr double kPassageCorridorM = 120;  ///< Shadow drawn within this distance of the path.
+constexpr double kPassageSampleM = 2;      ///< Spacing of the path samples, m.
+constexpr double kPassagePanelPx = 430;    ///< Largest frame height of each map panel.
 const plot::Colour kPassageShadow{0.2, 0.2, 0.45};
 const plot::Colour kPassageSunlit{0.902, 0.624, 0.0};
 const plot::Colour kPassageShaded{0.35, 0.0, 0.55};
@@ -57,8 +57,8 @@ std::vector<PathSample> sample_path(const PlanResult& r) {
     const int n = std::max(1, int(std::ceil((b.position - a.position).norm() / kPassageSampleM)));
     for (int k = 0; k < n; ++k) {
       const double u = double(k) / n;
-      out.push_back({a.position + u * (b.position - a.position),
-                     a.time_s + u * (b.time_s - a.time_s)});
+      out.push_back(
+          {a.position + u * (b.position - a.position), a.time_s + u * (b.time_s - a.time_s)});
     }
   }
   if (!r.path.empty()) out.push_back({r.path.back().position, r.path.back().time_s});
@@ -111,8 +111,8 @@ void passage_panel(plot::Figure& fig, const ScenarioWorld& world, const PlanResu
   auto& p = fig.add_panel(label, "y north (m)", kPassagePanelPx);
   p.set_range(plot::ground_range(world));
   p.set_equal_aspect(true);
-  p.polygons(passage_shadow(world, sample_path(r), departure), kPassageShadow, 0.45,
-             std::nullopt, "shadow at the vehicle's altitude when it passes");
+  p.polygons(passage_shadow(world, sample_path(r), departure), kPassageShadow, 0.45, std::nullopt,
+             "shadow at the vehicle's altitude when it passes");
   plot::draw_buildings(p, world);
   for (std::size_t i = 1; i < r.path.size(); ++i) {
     const bool lit = r.path[i - 1].sunlit && r.path[i].sunlit;
@@ -121,8 +121,8 @@ void passage_panel(plot::Figure& fig, const ScenarioWorld& world, const PlanResu
   }
   p.markers({r.path.front().position.head<2>()}, plot::Marker::Circle, plot::kBlack,
             plot::kMarkerPx, "start");
-  p.markers({r.path.back().position.head<2>()}, plot::Marker::Square, plot::kBlack,
-            plot::kMarkerPx, "goal");
+  p.markers({r.path.back().position.head<2>()}, plot::Marker::Square, plot::kBlack, plot::kMarkerPx,
+            "goal");
 }
 
 }  // namespace
@@ -132,7 +132,8 @@ plot::Figure shadow_passage_plot(const ScenarioWorld& world, const std::vector<P
   plot::Figure fig("Shadows met on the way (departure " + shadow::format_iso8601(departure) + ")",
                    plot::kMapFigureWidthPx);
   for (const auto& r : results)
-    if (r.status == PlanStatus::Found && r.path.size() >= 2) passage_panel(fig, world, r, departure);
+    if (r.status == PlanStatus::Found && r.path.size() >= 2)
+      passage_panel(fig, world, r, departure);
   auto& bat = fig.add_panel("time since departure (s)", "battery (J)", 260);
   bat.hline(vehicle.battery_min_j, {plot::kGrey, 1, true}, "E_min");
   bat.hline(vehicle.battery_capacity_j, {plot::kGrey, 1, true}, "capacity");

@@ -48,7 +48,10 @@ const std::uint8_t* uniform_block(std::uint8_t value) {
 
 Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
                  const std::function<bool(const Eigen::Vector3d&)>& extra_blocked)
-    : spec_(spec), res_(spec.resolution_m), uid_(next_uid()), env_(&env),
+    : spec_(spec),
+      res_(spec.resolution_m),
+      uid_(next_uid()),
+      env_(&env),
       extra_blocked_(extra_blocked) {
   if (!(res_ > 0) || !std::isfinite(res_))
     throw RangeError("lattice: resolution_m = " + std::to_string(res_) + " must be > 0");
@@ -97,10 +100,24 @@ Lattice::Lattice(const shadow::Environment& env, const LatticeSpec& spec,
 }
 
 Lattice::Lattice(const Lattice& o)
-    : spec_(o.spec_), res_(o.res_), origin_(o.origin_), nx_(o.nx_), ny_(o.ny_), nz_(o.nz_),
-      size_(o.size_), bx_(o.bx_), by_(o.by_), bz_(o.bz_), uid_(next_uid()), env_(o.env_),
-      extra_blocked_(o.extra_blocked_), blocks_(o.blocks_), stored_(o.stored_),
-      evaluated_(o.evaluated_), offset_(o.offset_), length_m_(o.length_m_),
+    : spec_(o.spec_),
+      res_(o.res_),
+      origin_(o.origin_),
+      nx_(o.nx_),
+      ny_(o.ny_),
+      nz_(o.nz_),
+      size_(o.size_),
+      bx_(o.bx_),
+      by_(o.by_),
+      bz_(o.bz_),
+      uid_(next_uid()),
+      env_(o.env_),
+      extra_blocked_(o.extra_blocked_),
+      blocks_(o.blocks_),
+      stored_(o.stored_),
+      evaluated_(o.evaluated_),
+      offset_(o.offset_),
+      length_m_(o.length_m_),
       required_(o.required_) {}
 
 Lattice& Lattice::operator=(const Lattice& o) {
@@ -132,8 +149,8 @@ const std::uint8_t* Lattice::evaluate_block(std::size_t b) const {
       for (int x = 0; x < P; ++x) {
         const int i = i0 + x - 1, j = j0 + y - 1, k = k0 + z - 1;
         if (!inside(i, j, k)) continue;
-        const bool in_block = x >= 1 && y >= 1 && z >= 1 && x <= kBlock && y <= kBlock &&
-                              z <= kBlock;
+        const bool in_block =
+            x >= 1 && y >= 1 && z >= 1 && x <= kBlock && y <= kBlock && z <= kBlock;
         const std::size_t nb =
             (std::size_t(k >> kBlockBits) * std::size_t(by_) + std::size_t(j >> kBlockBits)) *
                 std::size_t(bx_) +

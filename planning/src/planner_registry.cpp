@@ -31,8 +31,8 @@ std::vector<Eigen::Vector3d> positions(const Lattice& lat,
 GridPath lattice_search(const PlannerInput& in, QueueKind queue, std::size_t max_expansions,
                         double heuristic_weight) {
   if (in.workspace)
-    return in.workspace->search(in.lattice).run(in.start, in.goal, queue, max_expansions,
-                                                 heuristic_weight);
+    return in.workspace->search(in.lattice)
+        .run(in.start, in.goal, queue, max_expansions, heuristic_weight);
   ShortestPathSearch sp(in.lattice);
   return sp.run(in.start, in.goal, queue, max_expansions, heuristic_weight);
 }

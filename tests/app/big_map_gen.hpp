@@ -37,8 +37,8 @@ inline std::shared_ptr<app::VoxelGridEnvironment> make_big_map(BigMapKind kind, 
   app::VoxelGridEnvironment::Packed bits;
   bits.words.assign((n + 63) / 64, 0);
   auto set = [&](int x, int y, int z) {
-    const std::size_t c = (std::size_t(z) * std::size_t(ny) + std::size_t(y)) * std::size_t(nx) +
-                          std::size_t(x);
+    const std::size_t c =
+        (std::size_t(z) * std::size_t(ny) + std::size_t(y)) * std::size_t(nx) + std::size_t(x);
     bits.words[c >> 6] |= std::uint64_t{1} << (c & 63);
   };
   std::uint64_t st = seed;
@@ -50,7 +50,8 @@ inline std::shared_ptr<app::VoxelGridEnvironment> make_big_map(BigMapKind kind, 
     const int boxes = int(0.22 * double(nx) * double(ny) / mean_area);
     for (int b = 0; b < boxes; ++b) {
       const int w = rand_int(st, 4, wmax), d = rand_int(st, 4, wmax);
-      const int x0 = rand_int(st, 0, std::max(0, nx - w)), y0 = rand_int(st, 0, std::max(0, ny - d));
+      const int x0 = rand_int(st, 0, std::max(0, nx - w)),
+                y0 = rand_int(st, 0, std::max(0, ny - d));
       const int h = rand_int(st, 2, std::max(2, int(0.8 * nz)));
       for (int z = 1; z < std::min(h, nz); ++z)
         for (int y = y0; y < std::min(y0 + d, ny); ++y)

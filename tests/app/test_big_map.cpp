@@ -17,8 +17,8 @@
 
 #include <cmath>
 #include <queue>
-#include <unordered_map>
 #include <sstream>
+#include <unordered_map>
 
 using namespace helio;
 using namespace helio::planning;
@@ -53,7 +53,8 @@ void voxel_edges(const app::VoxelGridEnvironment& env, std::size_t u, Relax&& re
         bool ok = true;
         for (int a = 0; a <= (dz != 0) && ok; ++a)
           for (int b = 0; b <= (dy != 0) && ok; ++b)
-            for (int c = 0; c <= (dx != 0) && ok; ++c) ok = free_cell(x + c * dx, y + b * dy, z + a * dz);
+            for (int c = 0; c <= (dx != 0) && ok; ++c)
+              ok = free_cell(x + c * dx, y + b * dy, z + a * dz);
         if (ok)
           relax(std::size_t((z + dz) * ny + (y + dy)) * nx + std::size_t(x + dx),
                 std::sqrt(double(dx * dx + dy * dy + dz * dz)));
@@ -67,7 +68,8 @@ std::vector<std::uint32_t> free_cells(const app::VoxelGridEnvironment& env, int 
   const std::size_t n = std::size_t(env.nx()) * env.ny() * env.nz();
   while (int(out.size()) < count) {
     const auto c = std::uint32_t(helio::test::splitmix64(seed) % n);
-    const int x = int(c % env.nx()), y = int(c / env.nx() % env.ny()), z = int(c / env.nx() / env.ny());
+    const int x = int(c % env.nx()), y = int(c / env.nx() % env.ny()),
+              z = int(c / env.nx() / env.ny());
     if (!env.cell_occupied(x, y, z)) out.push_back(c);
   }
   return out;
@@ -88,9 +90,8 @@ TEST_P(BigMapExact, PlanWithWorkspaceMatchesIndependentDijkstra) {
   req.vehicle.z_max_m = env->nz() - 0.5;
   int reached = 0;
   for (int s = 0; s < 8; ++s) {
-    const auto d = planning::test::dijkstra(lat.size(), pts[s], [&](std::size_t u, auto&& relax) {
-      voxel_edges(*env, u, relax);
-    });
+    const auto d = planning::test::dijkstra(
+        lat.size(), pts[s], [&](std::size_t u, auto&& relax) { voxel_edges(*env, u, relax); });
     for (int g = 8; g < 40; g += 4)
       for (const char* planner : {"astar", "dijkstra", "smoothed_astar"}) {
         req.planner = planner;
@@ -200,9 +201,9 @@ TEST(BigMap, MemoryAccountingMatchesItsDefinition) {
   EXPECT_EQ(lat.blocks_total(), blocks);
   EXPECT_EQ(lat.blocks_evaluated(), blocks);
   EXPECT_LT(lat.blocks_stored(), blocks);  // open sky above the boxes is shared
-  EXPECT_EQ(lat.memory_bytes(), sizeof(Lattice) + blocks * sizeof(void*) +
-                                    lat.blocks_stored() *
-                                        (4096 + sizeof(std::shared_ptr<const std::uint8_t[]>)));
+  EXPECT_EQ(lat.memory_bytes(),
+            sizeof(Lattice) + blocks * sizeof(void*) +
+                lat.blocks_stored() * (4096 + sizeof(std::shared_ptr<const std::uint8_t[]>)));
   EXPECT_LE(double(env->memory_bytes() + lat.memory_bytes()) / double(cells), 2.0);
 }
 
@@ -231,7 +232,9 @@ TEST(BigMap, LazyLatticeEqualsEager) {
   s.clearance_m = 3;
   s.z_min_m = 4;
   s.z_max_m = 58;
-  auto blocked = [](const Eigen::Vector3d& p) { return (p - Eigen::Vector3d(60, 30, 30)).norm() < 9; };
+  auto blocked = [](const Eigen::Vector3d& p) {
+    return (p - Eigen::Vector3d(60, 30, 30)).norm() < 9;
+  };
   const Lattice e2(scene, s, blocked);
   s.lazy = true;
   const Lattice l2(scene, s, blocked);
@@ -318,9 +321,8 @@ TEST(BigMap, CliSummaryOnlyPrintsSummariesWithoutPaths) {
     EXPECT_TRUE(jf.contains("path"));
     ASSERT_TRUE(jb["summary"].contains("path_length_m"));
     EXPECT_EQ(jb["summary"]["path_length_m"], jf["summary"]["path_length_m"]);
-    const auto d = planning::test::dijkstra(n, pts[2 * lines], [&](std::size_t u, auto&& relax) {
-      voxel_edges(*env, u, relax);
-    });
+    const auto d = planning::test::dijkstra(
+        n, pts[2 * lines], [&](std::size_t u, auto&& relax) { voxel_edges(*env, u, relax); });
     if (jb["status"] == "found")
       EXPECT_NEAR(jb["summary"]["path_length_m"].get<double>(), d[pts[2 * lines + 1]], 1e-9);
     else

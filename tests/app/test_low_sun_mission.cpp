@@ -68,8 +68,8 @@ void expect_claims(const PlanRequest& req, const std::vector<PlanResult>& result
   const PathMetrics a = reevaluate(w, req, results[2]);
   EXPECT_LE(e.net_energy_j, 0.85 * a.net_energy_j) << "energy_optimal not 15 % below astar";
   EXPECT_LE(e.time_in_shadow_s + 10, a.time_in_shadow_s) << "shade: not 10 s less than astar";
-  EXPECT_FALSE(a.feasible) << "astar's shortest path is affordable (battery min "
-                           << a.battery_min_j << " J)";
+  EXPECT_FALSE(a.feasible) << "astar's shortest path is affordable (battery min " << a.battery_min_j
+                           << " J)";
   EXPECT_TRUE(e.feasible) << "battery min " << e.battery_min_j << " J";
   EXPECT_TRUE(t.feasible) << "battery min " << t.battery_min_j << " J";
   EXPECT_LE(t.flight_time_s, 0.99 * e.flight_time_s) << "time_optimal not 1 % faster";

@@ -51,8 +51,7 @@ void write_compare_files(const std::filesystem::path& dir, const planning::Scena
 /// at the vehicle's altitude when it passes".
 plot::Figure shadow_passage_plot(const planning::ScenarioWorld& world,
                                  const std::vector<planning::PlanResult>& results,
-                                 const planning::VehicleParams& vehicle,
-                                 shadow::UtcTime departure);
+                                 const planning::VehicleParams& vehicle, shadow::UtcTime departure);
 
 /// Writes text to a file atomically (temporary sibling, then rename); creates parent dirs.
 void write_text_file(const std::filesystem::path& file, const std::string& text);

@@ -36,8 +36,8 @@ class VoxelGridEnvironment final : public shadow::Environment {
   int ny() const { return ny_; }
   int nz() const { return nz_; }
   bool cell_occupied(int x, int y, int z) const {
-    const std::size_t c = (std::size_t(z) * std::size_t(ny_) + std::size_t(y)) * std::size_t(nx_) +
-                          std::size_t(x);
+    const std::size_t c =
+        (std::size_t(z) * std::size_t(ny_) + std::size_t(y)) * std::size_t(nx_) + std::size_t(x);
     return (bits_[c >> 6] >> (c & 63)) & 1u;
   }
   /// Number of occupied cells.

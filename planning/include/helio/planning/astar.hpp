@@ -79,7 +79,7 @@ class ShortestPathSearch {
   ZeroPagedArray<std::uint32_t> dirs_;        // bit m: move m is an optimal way in
   ZeroPagedArray<std::uint8_t> state_;        // 2*gen_: open, 2*gen_+1: closed, else unvisited
   ZeroPagedArray<std::uint8_t> parent_move_;  // one optimal way in, for the path
-  std::uint8_t gen_ = 0;                   // in [1, 127]; wraps with one clear of state_
+  std::uint8_t gen_ = 0;                      // in [1, 127]; wraps with one clear of state_
   bool prune_ = false;
 };
 

@@ -54,11 +54,11 @@ const std::array<Move, 26>& lattice_moves();
 /// the lattice costs at most 1 byte per node plus 8 bytes per 4096 nodes, and much less over
 /// solid ground and open sky.
 ///
-/// Eager (default up to kAutoLazyNodes nodes): every block is evaluated in the constructor (env.occupied, clearance and
-/// extra_blocked at every node and at the one-node shell around each block). Lazy
-/// (LatticeSpec::lazy): nothing is evaluated up front; a block is evaluated on the first
-/// free()/move_mask() that reads it, so the lattice's memory and set-up cost follow the region
-/// searches explore. A lazy lattice keeps a pointer to env and a copy of extra_blocked: both
+/// Eager (default up to kAutoLazyNodes nodes): every block is evaluated in the constructor
+/// (env.occupied, clearance and extra_blocked at every node and at the one-node shell around each
+/// block). Lazy (LatticeSpec::lazy): nothing is evaluated up front; a block is evaluated on the
+/// first free()/move_mask() that reads it, so the lattice's memory and set-up cost follow the
+/// region searches explore. A lazy lattice keeps a pointer to env and a copy of extra_blocked: both
 /// (and whatever extra_blocked captures) must outlive it.
 ///
 /// Thread safety: an eager lattice is immutable after construction and may be read from many
