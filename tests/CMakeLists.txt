@@ -49,6 +49,10 @@ helio_add_test_suite(planning nlohmann_json::nlohmann_json)
 helio_add_test_suite(avoidance helio_pcl nlohmann_json::nlohmann_json)
 helio_add_test_suite(server helio_asio nlohmann_json::nlohmann_json)
 helio_add_test_suite(app nlohmann_json::nlohmann_json EXPAT::EXPAT helio_asio)
+if(HELIO_SANITIZE)
+  # Lets a test skip a repeat that checks a scenario's numbers, not memory safety.
+  target_compile_definitions(helio_app_tests PRIVATE HELIO_SANITIZER_BUILD=1)
+endif()
 
 # `mpirun -np 2 helio atlas CITY` against the single-process run, and a SIGKILLed run resumed
 # (tests/app/mpi_city_atlas.sh, docs/cluster.md). Release build only: under ASan, OpenMPI's own

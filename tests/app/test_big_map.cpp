@@ -113,7 +113,10 @@ TEST_P(BigMapExact, PlanWithWorkspaceMatchesIndependentDijkstra) {
   EXPECT_GT(reached, 60);  // most pairs are connected: the comparison is not vacuous
 }
 
-INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave));
+INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave),
+                         [](const ::testing::TestParamInfo<BigMapKind>& info) {
+                           return std::string(info.param == BigMapKind::City ? "City" : "Cave");
+                         });
 
 /// Dijkstra over the voxel cells from s, stopped when t is settled (hash map: on the full-size
 /// map only the settled ball is stored). Infinite when t is unreachable.

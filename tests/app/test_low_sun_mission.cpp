@@ -41,6 +41,9 @@ const Mission& mission() {
     x.scenario = load_mission_scenario(HELIO_ASSETS_DIR "/scenarios/berlin_low_sun.json");
     x.world = load_world(x.scenario);
     x.request = make_request(x.scenario, x.world);
+    // The claims are about paths, not speed: a wall-clock limit would make them depend on the
+    // machine's load (the sanitizer build runs these searches several times slower).
+    x.request.limits.max_planning_time_s = 1200;
     return x;
   }();
   return m;
@@ -100,6 +103,11 @@ TEST(LowSunMission, EnergyAwarePlanningAvoidsTheShadeTheShortestPathCannotAfford
 
 TEST(LowSunMission, FiveMinutesEarlierOrLaterTheClaimsStillHold) {
   // Not a knife-edge: departures 20:40 and 20:50 CEST (docs/scenarios.md).
+#ifdef HELIO_SANITIZER_BUILD
+  // The same code paths as the test above at other departures: a claim about the scenario, not
+  // about memory safety; under ASan it costs 3.5 minutes of CI.
+  GTEST_SKIP() << "scenario robustness is checked in the release build";
+#endif
   for (const double shift_s : {-300.0, 300.0}) {
     auto req = mission().request;
     req.departure.unix_s += shift_s;
