@@ -9,7 +9,16 @@ packages=(
   libproj-dev proj-data libgdal-dev liberfa-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libtbb-dev
   libasio-dev libssl-dev libcairo2-dev clang-14 libfuzzer-14-dev libgtest-dev libgmock-dev libbenchmark-dev
   libclang-rt-14-dev clang-format redis-server redis-tools jq
+  # The viewer: HTTP by cpp-httplib, its browser tests in Debian's chromium (docs/viewer.md).
+  libcpp-httplib-dev chromium
+  # The Python client and its tests, for Debian's own interpreter /usr/bin/python3 (python/).
+  python3-pytest python3-numpy python3-matplotlib python3-pip python3-venv
 )
+# Node.js and npm build the viewer's page; a machine that already has them (any packaging) keeps
+# them, a bare Debian 12 gets Debian's.
+if ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
