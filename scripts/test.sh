@@ -32,11 +32,14 @@ if [ "${HELIO_SKIP_SANITIZERS:-0}" != 1 ]; then
     -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
     -DCMAKE_CXX_FLAGS=-O1 -DCMAKE_C_FLAGS=-O1
   # The packaging test (find_package(helio) from an installed tree) ran in the release stage;
-  # it checks CMake files, not code the sanitizers could see, so it is left out here.
+  # it checks CMake files, not code the sanitizers could see, so it is left out here. So are the
+  # browser (viewer/) and Python client (python/) suites: they test the page and the client
+  # against the release `helio`, and their C++ side (the HTTP bridge, the server) is in the
+  # unit tests that do run here.
   # tests/lsan.supp: fontconfig's caches (cairo text in the plots) live until exit by design.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1 \
     LSAN_OPTIONS=suppressions=$root/tests/lsan.supp \
-    run_suite "$root/build-asan" sanitizer -LE consumer || status=1
+    run_suite "$root/build-asan" sanitizer -LE "consumer|browser|python" || status=1
   if [ "${HELIO_SKIP_FUZZ:-0}" != 1 ]; then
     echo "== libFuzzer on the server (request parser, line framing) (bounded time, corpora in tests/fuzz/)"
     FUZZ_BUILD_DIR=$root/build-asan FUZZ_SECONDS=${FUZZ_SECONDS:-45} "$root/scripts/fuzz.sh" || status=1
