@@ -133,7 +133,8 @@ def poses(ps: Any, where: str) -> list:
     [x, y, z, heading_deg, bank_deg, pitch_deg]."""
     if is_ndarray(ps):
         if ps.ndim != 2 or ps.shape[1] not in (3, 6):
-            raise ValueError(f"{where}: expected an array of shape (N, 3) or (N, 6), got {ps.shape}")
+            raise ValueError(
+                f"{where}: expected an array of shape (N, 3) or (N, 6), got {ps.shape}")
         rows = points(ps[:, :3], where)
         if ps.shape[1] == 3:
             return [{"position": r} for r in rows]

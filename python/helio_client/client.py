@@ -33,7 +33,8 @@ def parse_address(address: Any) -> tuple:
     if isinstance(address, tuple) and len(address) == 2:
         return socket.AF_INET, (str(address[0]), int(address[1]))
     if not isinstance(address, str):
-        raise TypeError(f"address: expected 'HOST:PORT', 'unix:PATH' or (host, port), got {address!r}")
+        raise TypeError(
+            f"address: expected 'HOST:PORT', 'unix:PATH' or (host, port), got {address!r}")
     if address.startswith("unix:"):
         path = address[len("unix:"):]
         if not path:

@@ -54,11 +54,26 @@ def world(tmp_path_factory):
     return d
 
 
+_SOCKET_DIR = []
+
+
+def _socket_dir() -> str:
+    if not _SOCKET_DIR:
+        import atexit
+        import shutil
+        import tempfile
+
+        _SOCKET_DIR.append(tempfile.mkdtemp(prefix="helio-py-", dir="/tmp"))
+        atexit.register(shutil.rmtree, _SOCKET_DIR[0], True)
+    return _SOCKET_DIR[0]
+
+
 class Server:
     """A `helio serve` process on a free loopback port and a Unix socket."""
 
     def __init__(self, tmp: pathlib.Path, name: str, *args: str) -> None:
-        self.socket_path = str(tmp / f"{name}.sock")
+        # A Unix socket path has at most 107 bytes: keep it short, whatever the basetemp.
+        self.socket_path = os.path.join(_socket_dir(), f"{name}.sock")
         self.log = open(tmp / f"{name}.log", "w")
         cmd = [HELIO, "serve", *map(str, args), "--listen", "127.0.0.1:0",
                "--socket", self.socket_path]
