@@ -156,7 +156,10 @@ class Client:
                     )
                 for _, mask in events:
                     if mask & selectors.EVENT_WRITE and sent < len(out):
-                        sent += self._sock.send(out[sent:sent + _WRITE_CHUNK])
+                        try:
+                            sent += self._sock.send(out[sent:sent + _WRITE_CHUNK])
+                        except (BrokenPipeError, ConnectionResetError):
+                            sent = len(out)  # the server closed: read what it said first
                         if sent == len(out):
                             sel.modify(self._sock, selectors.EVENT_READ)
                     if mask & selectors.EVENT_READ:
@@ -164,6 +167,7 @@ class Client:
                         if not data:
                             self._take_lines(replies, ids)
                             if len(replies) < len(lines):
+                                _raise_closing_error(replies)
                                 raise HelioConnectionError(
                                     f"the server closed the connection after {len(replies)} "
                                     f"of {len(lines)} replies"
@@ -402,6 +406,14 @@ class Client:
             params["mission"] = {**mission, "departure": V.format_time(
                 mission["departure"], "mission.departure")}
         return PlanResult.from_json(self.call("plan", params))
+
+
+def _raise_closing_error(replies: list) -> None:
+    """An error after which the server closed (-32000, -32001) explains a closed connection
+    better than the closing itself: raise it."""
+    for r in replies:
+        if "error" in r and r["error"].get("code") in CLOSING_CODES:
+            raise error_from_reply(r["error"], r.get("id"))
 
 
 class _AnyId:

@@ -104,6 +104,16 @@ def test_wrong_token_is_unauthorized_and_closes(token_server):
         c.info()
 
 
+def test_pipelined_requests_after_a_wrong_token_raise_unauthorized(token_server):
+    """The server answers -32001 and closes without answering the rest: the client raises
+    the -32001, not a bare 'connection closed'."""
+    c = Client(token_server.tcp, hello=False)
+    with pytest.raises(UnauthorizedError):
+        c.call_many([("hello", {"token": "not-the-token-but-long-enough"})] +
+                    [("sun", {"time": T})] * 50)
+    assert c.closed
+
+
 def test_missing_token_and_method_before_hello_are_unauthorized(token_server):
     with pytest.raises(UnauthorizedError):
         Client(token_server.tcp)  # hello without a token
