@@ -6,6 +6,8 @@ helio_link_layer(app PUBLIC helio::server)
 # Cairo draws every plot (src/plot.cpp, SVG and PNG surfaces).
 # PROJ: WGS84 <-> a city's CRS (src/city_environment.cpp).
 helio_link_layer(app PRIVATE helio_octomap nlohmann_json::nlohmann_json PkgConfig::CAIRO PROJ::proj)
+# GDAL writes the GeoTIFFs (src/gis_geotiff.cpp, docs/gis.md).
+helio_link_layer(app PRIVATE GDAL::GDAL)
 # MPI is called only by src/city_atlas_mpi.cpp, and only when mpirun or srun started the process.
 helio_link_layer(app PRIVATE MPI::MPI_CXX)
 

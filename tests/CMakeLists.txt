@@ -120,3 +120,7 @@ add_test(NAME helio_format
          COMMAND ${CMAKE_COMMAND} -DHELIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DCLANG_FORMAT=${HELIO_CLANG_FORMAT} -P ${CMAKE_CURRENT_SOURCE_DIR}/format.cmake)
 set_tests_properties(helio_format PROPERTIES LABELS format)
+
+# GIS outputs (tests/app/test_gis_*.cpp, docs/gis.md): GeoTIFFs read back with GDAL, frames
+# checked against PROJ, glTF contents imported with assimp.
+target_link_libraries(helio_app_tests PRIVATE GDAL::GDAL PROJ::proj assimp::assimp)

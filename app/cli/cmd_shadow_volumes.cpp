@@ -2,6 +2,7 @@
 // (or of the listed ones) at one instant, one closed mesh per building with its attributes.
 #include "command_registry.hpp"
 
+#include "helio/app/gis.hpp"
 #include "helio/mapping/bundle.hpp"
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/mesh_export.hpp"
@@ -146,18 +147,20 @@ int run(const ShadowVolumesOptions& o) {
   const SunPosition sun = sun_position(origin.lat_deg, origin.lon_deg, origin.h_m, t);
   const double elevation_deg = rad_to_deg(std::asin(std::clamp(sun.direction_enu.z(), -1.0, 1.0)));
   std::vector<std::uint32_t> selected = select_buildings(bundle, o.buildings);
+  // glTF outputs say where the bundle's ENU frame is (docs/gis.md).
+  const mapping::GltfGeoreference geo = app::gltf_georeference(bundle.metadata.crs, origin);
 
   if (!sun.above_horizon()) {
     // Everything is shaded: not an error, and no volume to build. An empty scene is written
     // so that a pipeline finds the file it asked for (docs/shadow_volumes.md).
     std::cout << "sun below the horizon at " << format_iso8601(t) << " (elevation " << elevation_deg
               << " deg): every point is shaded; wrote an empty scene to " << o.out << "\n";
-    mapping::export_meshes({}, o.out);
+    mapping::export_meshes({}, o.out, &geo);
     return 0;
   }
   drop_buildings_without_triangles(bundle, selected);
   const Outcome r = sort_volumes(compute_volumes(o, bundle, sun, t, selected), t);
-  mapping::export_meshes(r.meshes, o.out);
+  mapping::export_meshes(r.meshes, o.out, &geo);
   std::cout << "wrote " << o.out << ": " << r.meshes.size() << " shadow volumes at "
             << format_iso8601(t) << " (sun azimuth " << rad_to_deg(sun.azimuth_rad)
             << " deg, elevation " << elevation_deg << " deg); " << r.empty << " empty, ";

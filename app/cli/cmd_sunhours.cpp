@@ -4,6 +4,7 @@
 // (shadow::gather_halo_mesh), sampled at the centres of a CRS raster of the whole city.
 #include "command_registry.hpp"
 
+#include "helio/app/gis.hpp"
 #include "helio/app/plot.hpp"
 
 #include "helio/mapping/bundle.hpp"
@@ -248,9 +249,32 @@ void write_city_csv(const std::filesystem::path& csv, const mapping::CityManifes
   });
 }
 
+/// The city's raster is already a CRS grid: rows flipped to north first.
+void write_city_geotiff(const std::string& file, const mapping::CityManifest& city,
+                        const CityHours& h, const std::string& description) {
+  const auto& g = h.grid;
+  app::CrsRaster r{city.crs, g.x_min_m, g.y_max_m(), g.resolution_m, g.nx, g.ny};
+  std::vector<double> band(r.cells());
+  for (std::uint32_t row = 0; row < r.rows; ++row)
+    for (std::uint32_t col = 0; col < r.cols; ++col)
+      band[std::size_t{row} * r.cols + col] = h.hours[std::size_t{g.ny - 1 - row} * g.nx + col];
+  app::write_geotiff_float(file, r, band, description);
+}
+
+/// What a GeoTIFF of the hours is called, for its band description.
+std::string hours_description(const std::string& date, double height) {
+  char text[160];
+  std::snprintf(text, sizeof text, "hours of direct sun on %s at %.2f m above the ground",
+                date.c_str(), height);
+  return text;
+}
+
 int sunhours_city(const std::string& dir, const std::string& date, double step, double height,
-                  double resolution, const std::string& png, const std::string& csv) {
+                  double resolution, const std::string& png, const std::string& csv,
+                  const std::string& geotiff) {
   const mapping::CityManifest city = mapping::load_city_manifest(dir);
+  if (!geotiff.empty() && city.tiles.empty()) throw InputError(dir + ": the city has no tiles");
+  if (!geotiff.empty()) app::CrsFrame(city.crs, city.tiles.front().origin);  // CRS usable?
   const CityHours h = city_sun_hours(dir, city, date, step, height, resolution);
   const double max_hours = std::max(1.0, h.max_slots * step / 3600.0);
   char title[200];
@@ -259,6 +283,7 @@ int sunhours_city(const std::string& dir, const std::string& date, double step, 
                 height, city.tiles.size(), city.crs.c_str());
   write_png(png, h.grid, h.hours, max_hours, nullptr, title);
   if (!csv.empty()) write_city_csv(csv, city, h);
+  if (!geotiff.empty()) write_city_geotiff(geotiff, city, h, hours_description(date, height));
   std::size_t cells = 0;
   double mean = 0;
   for (double v : h.hours)
@@ -289,11 +314,37 @@ void write_hours_csv(const std::filesystem::path& csv, const shadow::AtlasGrid& 
   });
 }
 
+/// The bundle's hours on a north-up grid of its CRS over the local grid: each CRS cell takes
+/// the value of the local cell holding its centre (converted with PROJ at the layer's height),
+/// so a value is placed at most resolution / sqrt(2) from where it was computed (docs/gis.md);
+/// NaN (nodata) where the centre falls outside the local grid.
+void write_bundle_geotiff(const std::string& file, const app::CrsFrame& frame,
+                          const mapping::BundleMetadata& meta, const shadow::AtlasGrid& g,
+                          const std::vector<double>& hours, const std::string& description) {
+  const double z = g.cell_centre(0, 0, 0).z();
+  const app::CrsRaster r =
+      app::crs_raster_over(frame, meta.crs,
+                           Eigen::AlignedBox2d(Eigen::Vector2d(g.x_min_m, g.y_min_m),
+                                               Eigen::Vector2d(g.x_max_m(), g.y_max_m())),
+                           z, g.resolution_m);
+  std::vector<double> band(r.cells(), std::numeric_limits<double>::quiet_NaN());
+  for (std::uint32_t row = 0; row < r.rows; ++row)
+    for (std::uint32_t col = 0; col < r.cols; ++col) {
+      const Eigen::Vector2d e = r.centre(col, row);
+      const Eigen::Vector3d p = frame.to_local({e.x(), e.y(), meta.origin.h_m + z});
+      const double fx = std::floor((p.x() - g.x_min_m) / g.resolution_m);
+      const double fy = std::floor((p.y() - g.y_min_m) / g.resolution_m);
+      if (fx < 0 || fy < 0 || fx >= g.nx || fy >= g.ny) continue;
+      band[std::size_t{row} * r.cols + col] = hours[std::size_t(fy) * g.nx + std::size_t(fx)];
+    }
+  app::write_geotiff_float(file, r, band, description);
+}
+
 const RegisterCommand kSunhours([](CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "sunhours", "Hours of direct sun per cell at a height above the ground over one day");
   struct Args {
-    std::string bundle, date, out, csv, step = "15m";
+    std::string bundle, date, out, csv, geotiff, step = "15m";
     double height = 1.5, resolution = 1.0;
   };
   auto args = std::make_shared<Args>();
@@ -308,6 +359,9 @@ const RegisterCommand kSunhours([](CLI::App& app) {
   cmd->add_option(
       "--csv", args->csv,
       "Also write x,y,hours per cell (local metres; a city: easting,northing) to this CSV");
+  cmd->add_option("--geotiff", args->geotiff,
+                  "Also write the hours as a Float32 GeoTIFF on a north-up grid of the CRS "
+                  "(nodata -9999; docs/gis.md)");
   cmd->add_option("--step", args->step, "Time step; each sample stands for one step")
       ->capture_default_str();
   cmd->add_option("--resolution", args->resolution, "Cell edge, metres")->capture_default_str();
@@ -319,12 +373,15 @@ const RegisterCommand kSunhours([](CLI::App& app) {
     if (!(args->resolution > 0) || !std::isfinite(args->resolution)) {
       throw RangeError("--resolution must be a positive number of metres");
     }
+    if (!args->geotiff.empty()) app::check_geotiff_path(args->geotiff);
     if (mapping::is_city(args->bundle)) {
       return sunhours_city(args->bundle, args->date, step, args->height, args->resolution,
-                           args->out, args->csv);
+                           args->out, args->csv, args->geotiff);
     }
     const mapping::CityBundle bundle = mapping::load_bundle(args->bundle);
     const auto& meta = bundle.metadata;
+    std::optional<app::CrsFrame> frame;  // before the work: a bundle without a CRS fails here
+    if (!args->geotiff.empty()) frame.emplace(meta.crs, meta.origin);
     const std::vector<shadow::AtlasSlot> slots = daylight_samples(meta.origin, args->date, step);
     const shadow::AtlasGrid g =
         layer_grid(meta.bbox, std::nullopt, meta.bbox.min().z(), args->height, args->resolution);
@@ -335,6 +392,10 @@ const RegisterCommand kSunhours([](CLI::App& app) {
                   args->date.c_str(), args->height, meta.bundle_id.substr(0, 12).c_str());
     write_png(args->out, g, hours, max_hours, &bundle.mesh, title);
     if (!args->csv.empty()) write_hours_csv(args->csv, g, hours);
+    if (frame) {
+      write_bundle_geotiff(args->geotiff, *frame, meta, g, hours,
+                           hours_description(args->date, args->height));
+    }
     double mean = 0;
     for (double hh : hours) mean += hh;
     mean /= static_cast<double>(hours.size());

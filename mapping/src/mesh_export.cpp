@@ -142,9 +142,26 @@ void export_with_assimp(const aiScene& scene, const char* format_id,
   std::filesystem::remove_all(tmp_dir, ec);
 }
 
+/// asset.extras.georeference (docs/gis.md): the frame of the glTF's coordinates.
+nlohmann::json georeference_json(const GltfGeoreference& g) {
+  return {{"crs", g.crs},
+          {"origin",
+           {{"lat_deg", g.origin.lat_deg}, {"lon_deg", g.origin.lon_deg}, {"h_m", g.origin.h_m}}},
+          {"frame",
+           "local east-north-up metres (PROJ topocentric about origin, WGS 84); glTF "
+           "coordinates are y-up: (x, y, z)_glTF = (east, up, -north)"},
+          {"enu_to_ecef", g.enu_to_ecef},
+          {"enu_to_ecef_layout", "4x4, column-major (m[4*col+row]), ECEF = M * (e, n, u, 1)"},
+          {"height_datum",
+           "origin h_m is the sources' height, taken as height above the WGS 84 "
+           "ellipsoid (no geoid model offline)"}};
+}
+
 /// The node extras for the written meshes: node with "mesh": k gets meshes[k]'s attributes.
 /// assimp 5.2's glTF2 exporter drops aiNode::mMetaData, so the JSON is patched after export.
-void add_gltf_extras(nlohmann::json& gltf, const std::vector<const ExportMesh*>& meshes) {
+void add_gltf_extras(nlohmann::json& gltf, const std::vector<const ExportMesh*>& meshes,
+                     const GltfGeoreference* georeference) {
+  if (georeference) gltf["asset"]["extras"]["georeference"] = georeference_json(*georeference);
   if (!gltf.contains("nodes")) return;
   for (auto& node : gltf["nodes"]) {
     if (!node.contains("mesh")) continue;
@@ -171,11 +188,12 @@ void write_all(const std::filesystem::path& p, const std::string& bytes) {
 /// Adds node extras to a .gltf (JSON) or .glb (binary container, glTF 2.0 spec section 4.4:
 /// 12-byte header, then a JSON chunk padded with spaces to 4 bytes, then the BIN chunk).
 void patch_gltf(const std::filesystem::path& file, bool binary,
-                const std::vector<const ExportMesh*>& meshes) {
+                const std::vector<const ExportMesh*>& meshes,
+                const GltfGeoreference* georeference) {
   const std::string bytes = read_all(file);
   if (!binary) {
     auto gltf = nlohmann::json::parse(bytes);
-    add_gltf_extras(gltf, meshes);
+    add_gltf_extras(gltf, meshes, georeference);
     write_all(file, gltf.dump(1) + "\n");
     return;
   }
@@ -191,7 +209,7 @@ void patch_gltf(const std::filesystem::path& file, bool binary,
   }
   const std::size_t json_len = u32(12);
   auto gltf = nlohmann::json::parse(bytes.substr(20, json_len));
-  add_gltf_extras(gltf, meshes);
+  add_gltf_extras(gltf, meshes, georeference);
   std::string json = gltf.dump();
   while (json.size() % 4 != 0) json.push_back(' ');
   const std::string rest = bytes.substr(20 + json_len);
@@ -411,7 +429,8 @@ CityMesh read_ply_body(const std::string& data, std::size_t body, const PlyLayou
 
 std::string supported_export_extensions() { return ".glb, .gltf, .ply, .obj"; }
 
-void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem::path& out) {
+void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem::path& out,
+                   const GltfGeoreference* georeference) {
   const Format format = format_of(out);
   std::vector<const ExportMesh*> written;
   for (const auto& m : meshes) {
@@ -445,8 +464,10 @@ void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem:
     case Format::kGltf: {
       const bool binary = format == Format::kGlb;
       std::function<void(const std::filesystem::path&)> patch;
-      if (any_attributes) {
-        patch = [&](const std::filesystem::path& f) { patch_gltf(f, binary, written); };
+      if (any_attributes || georeference) {
+        patch = [&](const std::filesystem::path& f) {
+          patch_gltf(f, binary, written, georeference);
+        };
       }
       export_with_assimp(*scene, binary ? "glb2" : "gltf2", out, patch);
       break;
@@ -460,7 +481,7 @@ void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem:
 }
 
 void export_city_mesh(const CityMesh& mesh, const std::vector<std::string>& building_ids,
-                      const std::filesystem::path& out) {
+                      const std::filesystem::path& out, const GltfGeoreference* georeference) {
   format_of(out);  // fail on the extension before any work
   check_indices(mesh.vertices, mesh.triangles, out.string());
   if (mesh.triangle_building.size() != mesh.triangles.size()) {
@@ -502,7 +523,7 @@ void export_city_mesh(const CityMesh& mesh, const std::vector<std::string>& buil
     for (const auto g : touched) local[g] = kUnset;
     touched.clear();
   }
-  export_meshes(meshes, out);
+  export_meshes(meshes, out, georeference);
 }
 
 void write_ply_mesh(const CityMesh& mesh, const std::filesystem::path& out) {

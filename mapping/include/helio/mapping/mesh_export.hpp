@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -43,6 +44,16 @@ struct ExportMesh {
   std::vector<std::pair<std::string, MeshAttribute>> attributes;
 };
 
+/// Where a glTF's local ENU frame is on the earth, written to asset.extras.georeference of
+/// .glb/.gltf files (docs/gis.md): the CRS the model came from, the frame's origin, and the
+/// ENU -> ECEF matrix (column-major, WGS 84 geocentric metres). The glTF's own coordinates are
+/// y-up, (x, z, -y) of ENU (see Axes above), so ECEF = M * (x, -z, y, 1) of a glTF vertex.
+struct GltfGeoreference {
+  std::string crs;
+  GeoPoint origin;
+  std::array<double, 16> enu_to_ecef{};  ///< m[4 * col + row]
+};
+
 /// Extensions accepted by export_meshes / export_city_mesh, for messages: ".glb, .gltf, ...".
 std::string supported_export_extensions();
 
@@ -52,13 +63,16 @@ std::string supported_export_extensions();
 /// `meshes`); the others hold one object per mesh. Throws InputError for an unknown
 /// extension (listing the supported ones), for an index out of range in a mesh, or when the
 /// file cannot be written.
-void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem::path& out);
+/// With `georeference`, .glb/.gltf carry it in asset.extras (other formats: ignored).
+void export_meshes(const std::vector<ExportMesh>& meshes, const std::filesystem::path& out,
+                   const GltfGeoreference* georeference = nullptr);
 
 /// Writes a city mesh, split into one object per building named building_ids[b], to `out`
 /// (format by extension as export_meshes). building_ids.size() must exceed every
 /// mesh.triangle_building value (else InputError). Only used vertices are written per object.
 void export_city_mesh(const CityMesh& mesh, const std::vector<std::string>& building_ids,
-                      const std::filesystem::path& out);
+                      const std::filesystem::path& out,
+                      const GltfGeoreference* georeference = nullptr);
 
 /// Writes the bundle's mesh.ply: binary little-endian PLY, vertices as double x, y, z (local
 /// ENU metres, exact round trip), faces as a uchar-counted uint index list plus a uint
