@@ -49,3 +49,16 @@ echo "== fly the Berlin scenario in closed loop (hybrid, reactive, global) throu
 
 echo "== outputs in $out"
 ls -l "$out"
+
+echo "== GIS outputs"
+# docs/gis.md: GeoTIFFs (GDAL) on a north-up grid of EPSG:25833 for QGIS, and 3D Tiles 1.1
+# tilesets (tileset.json + glTF with per-building metadata) for CesiumJS.
+"$helio" sunhours "$out/berlin" --date 2026-06-21 --height 30 --out "$out/berlin-sunhours.png" \
+  --geotiff "$out/berlin-sunhours.tif"
+"$helio" shadow-map "$out/berlin" --time 2026-06-21T16:00:00+02:00 --height 30 \
+  --atlas "$out/berlin-2026-06-21.atlas" --out "$out/berlin-shadow-1600.tif"
+"$helio" shadow-map "$out/berlin-city" --time 2026-06-21T16:00:00+02:00 --height 30 \
+  --atlas "$out/berlin-city-atlas" --resolution 5 --out "$out/berlin-city-shadow-1600.tif"
+"$helio" export "$out/berlin" --3dtiles "$out/berlin-3dtiles"
+"$helio" export "$out/berlin-city" --3dtiles "$out/berlin-city-3dtiles"
+ls -l "$out"/*.tif "$out/berlin-3dtiles" "$out/berlin-city-3dtiles"

@@ -105,7 +105,11 @@ int shadow_map_bundle(const ShadowMapArgs& a, shadow::UtcTime t) {
   source.bundle = a.world;
   source.atlas = a.atlas;
   const app::World world = app::open_world(source);
-  const Eigen::AlignedBox2d extent(meta.bbox.min().head<2>(), meta.bbox.max().head<2>());
+  // The local grid of `helio sunhours` (the box rounded outwards to whole cells from its
+  // south-west corner), so both rasters of a bundle share one CRS grid.
+  const Eigen::Vector2d lo = meta.bbox.min().head<2>(), span = meta.bbox.max().head<2>() - lo;
+  const Eigen::Vector2d cells = (span.array() / a.resolution - 1e-9).ceil().max(1.0).matrix();
+  const Eigen::AlignedBox2d extent(lo, lo + cells * a.resolution);
   const double z = meta.bbox.min().z() + a.height;
   const app::CrsRaster r = app::crs_raster_over(frame, meta.crs, extent, z, a.resolution);
   Samples s;

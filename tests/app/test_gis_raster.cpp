@@ -39,7 +39,12 @@ constexpr double kHeightM = 1.5;  // above the ground
 const std::string kDay = "2026-06-21";
 const std::string kTime = "2026-06-21T16:00:00+02:00";
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string q(const fs::path& p) {
+  std::string s = "'";
+  s += p.string();
+  s += '\'';
+  return s;
+}
 
 /// PROJ, called here: a bundle's local ENU frame (topocentric about its origin) to and from
 /// a projected CRS through WGS 84.
@@ -212,7 +217,8 @@ TEST_F(GisRaster, BundleSunHoursGeoTiffIsOnTheCrsGridWithTheCsvValues) {
   const TestFrame frame(meta.crs, meta.origin);
   const Tif t = read_tif(path("s.tif"), 25833);
   int cols = 0, rows = 0;
-  expect_gt(t, expected_bundle_gt(meta, frame, &cols, &rows), cols, rows);
+  const auto want = expected_bundle_gt(meta, frame, &cols, &rows);
+  expect_gt(t, want, cols, rows);
   EXPECT_TRUE(t.same_crs);
   EXPECT_EQ(t.authority_code, "25833");
   EXPECT_EQ(t.type, GDT_Float32);
@@ -290,7 +296,9 @@ TEST_F(GisRaster, CitySunHoursGeoTiffIsTheUnionOfTheTileSquaresWithTheCsvValues)
   }
   EXPECT_GT(rows, 1000u);
   for (std::size_t i = 0; i < seen.size(); ++i)
-    if (!seen[i]) EXPECT_EQ(t.values[i], -9999.0) << i;  // every other cell: nodata
+    if (!seen[i]) {
+      EXPECT_EQ(t.values[i], -9999.0) << i;  // every other cell: nodata
+    }
 }
 
 /// `helio query WORLD sunlit ...` at the points, one request; its answers.
@@ -304,7 +312,8 @@ std::vector<bool> query_sunlit(const fs::path& world, const std::string& atlas,
   const CliRun r = run_cli(args.str());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   std::vector<bool> out;
-  for (const auto& v : nlohmann::json::parse(r.out)["sunlit"]) out.push_back(v.get<bool>());
+  const nlohmann::json reply = nlohmann::json::parse(r.out);
+  for (const auto& v : reply.at("sunlit")) out.push_back(v.get<bool>());
   return out;
 }
 
@@ -331,7 +340,10 @@ std::vector<std::vector<double>> check_map_against_csv(const Tif& t, const fs::p
   }
   std::size_t nodata = 0;
   for (std::size_t i = 0; i < seen.size(); ++i)
-    if (!seen[i]) EXPECT_EQ(t.values[i], 255.0) << i, ++nodata;
+    if (!seen[i]) {
+      EXPECT_EQ(t.values[i], 255.0) << i;
+      ++nodata;
+    }
   EXPECT_GT(lit, 100u);
   EXPECT_GT(shade, 100u);
   EXPECT_GT(nodata, 100u);  // inside buildings
@@ -348,7 +360,7 @@ TEST_F(GisRaster, BundleShadowMapIsWhatQueryAnswersAtTheCellCentres) {
   ASSERT_EQ(a.exit_code, 0) << a.output;
   const auto meta = helio::mapping::load_bundle_metadata(bundle());
   const TestFrame frame(meta.crs, meta.origin);
-  for (const std::string atlas : {std::string(), q(path("b.atlas"))}) {
+  for (const std::string& atlas : {std::string(), q(path("b.atlas"))}) {
     SCOPED_TRACE(atlas.empty() ? "exact" : "atlas");
     const CliRun r = run_cli("shadow-map " + q(bundle()) + " --time " + kTime +
                              " --height 1.5 --resolution 4 --out " + q(path("m.tif")) + " --csv " +
@@ -356,7 +368,8 @@ TEST_F(GisRaster, BundleShadowMapIsWhatQueryAnswersAtTheCellCentres) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const Tif t = read_tif(path("m.tif"), 25833);
     int cols = 0, rows = 0;
-    expect_gt(t, expected_bundle_gt(meta, frame, &cols, &rows), cols, rows);
+    const auto want = expected_bundle_gt(meta, frame, &cols, &rows);
+    expect_gt(t, want, cols, rows);
     EXPECT_TRUE(t.same_crs);
     const auto picked = check_map_against_csv(t, path("m.csv"), 10);
     std::vector<Eigen::Vector3d> points;

@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <set>
@@ -38,7 +39,12 @@ using nlohmann::json;
 const fs::path kBerlin = fs::path(HELIO_ASSETS_DIR) / "cities" / "berlin";
 constexpr double kPi = 3.14159265358979323846;
 
-std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string q(const fs::path& p) {
+  std::string s = "'";
+  s += p.string();
+  s += '\'';
+  return s;
+}
 
 /// ECEF of a point of the topocentric frame about `o` (PROJ; local = 0: the origin itself).
 Eigen::Vector3d proj_ecef(const helio::mapping::GeoPoint& o, const Eigen::Vector3d& local) {
@@ -142,9 +148,10 @@ Glb parse_glb(const fs::path& file) {
         component.at(a["componentType"].get<int>()) * width.at(a["type"].get<std::string>());
     const std::size_t stride = view.value("byteStride", size);
     const std::size_t count = a["count"].get<std::size_t>();
-    if (count > 0)
+    if (count > 0) {
       EXPECT_LE(a.value("byteOffset", 0u) + (count - 1) * stride + size,
                 view["byteLength"].get<std::size_t>());
+    }
   }
   return g;
 }
@@ -223,7 +230,9 @@ std::vector<std::string> check_content(const fs::path& file, const helio::mappin
   Assimp::Importer importer;
   const aiScene* scene = importer.ReadFile(file.string(), aiProcess_Triangulate);
   EXPECT_NE(scene, nullptr) << importer.GetErrorString();
-  if (scene) EXPECT_GT(scene->mNumMeshes, 0u);
+  if (scene) {
+    EXPECT_GT(scene->mNumMeshes, 0u);
+  }
   return strings(g, table["properties"]["building_id"], count);
 }
 
