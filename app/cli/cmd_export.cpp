@@ -18,7 +18,7 @@ namespace {
 
 void print_tileset(const std::string& dir, const app::TilesetSummary& s) {
   std::cout << "wrote 3D Tiles 1.1 tileset " << dir << "/tileset.json (" << s.tiles
-            << " tile contents, " << s.buildings << " buildings, " << s.triangles
+            << " tile contents, " << s.buildings << " building meshes, " << s.triangles
             << " triangles)\n";
 }
 

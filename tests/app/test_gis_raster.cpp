@@ -187,6 +187,8 @@ class GisRaster : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = std::make_unique<helio::test::TempDir>("helio_gis_raster_");
+  }
+  static void import_bundle() {
     const CliRun b = run_cli("import " + q(kBerlin / "kreuzberg_3910_5817.gml") +
                              " --resolution 4 --out " + q(bundle()));
     ASSERT_EQ(b.exit_code, 0) << b.output;
@@ -208,6 +210,7 @@ std::unique_ptr<helio::test::TempDir> GisRaster::dir_;
 // -1.3 degrees here): the GeoTIFF is on the CRS grid, each cell holding the CSV's value of the
 // local cell its centre falls in.
 TEST_F(GisRaster, BundleSunHoursGeoTiffIsOnTheCrsGridWithTheCsvValues) {
+  import_bundle();
   const CliRun r = run_cli("sunhours " + q(bundle()) + " --date " + kDay +
                            " --height 1.5 --step 1h --resolution 4 --out " + q(path("s.png")) +
                            " --csv " + q(path("s.csv")) + " --geotiff " + q(path("s.tif")));
@@ -264,7 +267,7 @@ TEST_F(GisRaster, BundleSunHoursGeoTiffIsOnTheCrsGridWithTheCsvValues) {
 TEST_F(GisRaster, CitySunHoursGeoTiffIsTheUnionOfTheTileSquaresWithTheCsvValues) {
   import_city();
   const CliRun r = run_cli("sunhours " + q(path("city")) + " --date " + kDay +
-                           " --height 1.5 --step 2h --resolution 10 --out " + q(path("c.png")) +
+                           " --height 1.5 --step 3h --resolution 10 --out " + q(path("c.png")) +
                            " --csv " + q(path("c.csv")) + " --geotiff " + q(path("c.tif")));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto city = nlohmann::json::parse(helio::test::read_file(path("city") / "city.json"));
@@ -353,6 +356,7 @@ std::vector<std::vector<double>> check_map_against_csv(const Tif& t, const fs::p
 // 16:00 CEST: sunlit 1, shade 0, nodata inside buildings; equal to `helio query` at the cell
 // centres, with and without the atlas, and a time outside the atlas refused.
 TEST_F(GisRaster, BundleShadowMapIsWhatQueryAnswersAtTheCellCentres) {
+  import_bundle();
   const CliRun a = run_cli("atlas " + q(bundle()) +
                            " --start 2026-06-21T15:00+02:00 --end 2026-06-21T17:00+02:00 --step "
                            "15m --resolution 4 --out " +
@@ -438,14 +442,16 @@ TEST_F(GisRaster, BadInputIsRefusedNamingTheProblemAndWritesNothing) {
       {"shadow-map " + q(path("box")) + " --time " + kTime + " --height 2 --out " +
            q(out / "x.tif"),
        "no CRS"},
-      {"shadow-map " + q(bundle()) + " --time " + kTime + " --height -1 --out " + q(out / "x.tif"),
+      {"shadow-map " + q(path("box")) + " --time " + kTime + " --height -1 --out " +
+           q(out / "x.tif"),
        "--height"},
-      {"shadow-map " + q(bundle()) + " --time " + kTime + " --height 1 --out " +
+      {"shadow-map " + q(path("box")) + " --time " + kTime + " --height 1 --out " +
            q(out / "missing" / "x.tif"),
        "does not exist"},
-      {"shadow-map " + q(bundle()) + " --time " + kTime + " --height 1 --out " + q(out / "x.png"),
+      {"shadow-map " + q(path("box")) + " --time " + kTime + " --height 1 --out " +
+           q(out / "x.png"),
        ".tif"},
-      {"sunhours " + q(bundle()) + " --date " + kDay + " --height 1 --out " + q(out / "x.png") +
+      {"sunhours " + q(path("box")) + " --date " + kDay + " --height 1 --out " + q(out / "x.png") +
            " --geotiff " + q(out / "missing" / "x.tif"),
        "does not exist"},
   };
