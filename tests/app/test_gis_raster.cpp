@@ -218,6 +218,16 @@ TEST_F(GisRaster, BundleSunHoursGeoTiffIsOnTheCrsGridWithTheCsvValues) {
   const auto meta = helio::mapping::load_bundle_metadata(bundle());
   ASSERT_EQ(meta.crs, "EPSG:25833");
   const TestFrame frame(meta.crs, meta.origin);
+  {  // docs/gis.md: the convergence at the tile's origin is about -1.27 degrees (PROJ here)
+    PJ_CONTEXT* ctx = proj_context_create();
+    PJ* crs = proj_create(ctx, meta.crs.c_str());
+    const double deg = 3.14159265358979323846 / 180;
+    const PJ_FACTORS f =
+        proj_factors(crs, proj_coord(meta.origin.lon_deg * deg, meta.origin.lat_deg * deg, 0, 0));
+    EXPECT_NEAR(f.meridian_convergence / deg, -1.27, 0.01);
+    proj_destroy(crs);
+    proj_context_destroy(ctx);
+  }
   const Tif t = read_tif(path("s.tif"), 25833);
   int cols = 0, rows = 0;
   const auto want = expected_bundle_gt(meta, frame, &cols, &rows);
