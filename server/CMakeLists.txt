@@ -4,6 +4,22 @@ helio_add_library(server SOURCES ${HELIO_SERVER_SOURCES})
 helio_link_layer(server PUBLIC helio::avoidance)
 helio_link_layer(server PRIVATE helio_asio nlohmann_json::nlohmann_json Threads::Threads CGAL::CGAL)
 
+# The HTTP bridge (src/http_bridge.cpp): Debian's cpp-httplib is a compiled library whose header
+# must see the defines it was built with (OpenSSL, zlib, Brotli: its pkg-config Cflags). Linked
+# by name, not by pkg-config's imported target, so that the exported helio::server names a plain
+# library that an installed Helio's users find without that target.
+pkg_check_modules(HTTPLIB REQUIRED cpp-httplib)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/http_bridge.cpp PROPERTIES
+                            COMPILE_OPTIONS "${HTTPLIB_CFLAGS}")
+target_link_libraries(helio_server PRIVATE ${HTTPLIB_LIBRARIES})
+# The default of `helio serve --viewer`: where the helio_viewer target builds the page.
+target_compile_definitions(helio_server PRIVATE
+                           HELIO_DEFAULT_VIEWER_DIR="${PROJECT_BINARY_DIR}/viewer/dist")
+# For the tests' HTTP clients (tests/server/test_http_bridge.cpp): same defines, same library.
+add_library(helio_httplib INTERFACE)
+target_compile_options(helio_httplib INTERFACE ${HTTPLIB_CFLAGS})
+target_link_libraries(helio_httplib INTERFACE ${HTTPLIB_LIBRARIES})
+
 # libFuzzer targets (scripts/fuzz.sh): fuzz_request over the request parser and dispatcher
 # (the server sources below are compiled into it with coverage and sanitizers; the layers
 # below are linked as they are), fuzz_framing over the line framing alone.

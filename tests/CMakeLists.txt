@@ -120,3 +120,7 @@ add_test(NAME helio_format
          COMMAND ${CMAKE_COMMAND} -DHELIO_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                  -DCLANG_FORMAT=${HELIO_CLANG_FORMAT} -P ${CMAKE_CURRENT_SOURCE_DIR}/format.cmake)
 set_tests_properties(helio_format PROPERTIES LABELS format)
+
+# The HTTP bridge's tests talk to it with cpp-httplib's client (server/CMakeLists.txt).
+target_link_libraries(helio_server_tests PRIVATE helio_httplib)
+target_link_libraries(helio_app_tests PRIVATE helio_httplib assimp::assimp)

@@ -5,17 +5,26 @@
 #include "helio/app/world.hpp"
 #include "helio/mapping/city.hpp"
 #include "helio/mapping/errors.hpp"
+#include "helio/mapping/geodesy.hpp"
+#include "helio/server/http_bridge.hpp"
 #include "helio/server/server.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <unordered_set>
 
 namespace {
 
@@ -24,6 +33,9 @@ struct ServeOptions {
   std::string atlas;
   std::vector<std::string> listen;
   std::string socket;
+  std::string http;
+  std::string viewer = helio::server::default_viewer_dir().string();
+  std::string replay;
   std::string token_file;
   unsigned threads = 0;
   unsigned workers = 0;
@@ -35,11 +47,14 @@ struct ServeOptions {
   std::size_t max_open_tiles = helio::app::CityEnvironmentOptions{}.max_open_tiles;
 };
 
-/// "HOST:PORT" or "[V6]:PORT".
-std::pair<std::string, std::uint16_t> split_host_port(const std::string& text) {
-  const auto colon = text.rfind(':');
+/// "HOST:PORT" or "[V6]:PORT"; for `option` "--http" also a bare PORT (on 127.0.0.1).
+std::pair<std::string, std::uint16_t> split_host_port(const std::string& text,
+                                                      const std::string& option = "--listen") {
+  auto colon = text.rfind(':');
+  if (colon == std::string::npos && option == "--http")
+    return split_host_port("127.0.0.1:" + text, option);
   if (colon == std::string::npos)
-    throw helio::RangeError("--listen: '" + text + "' is not HOST:PORT");
+    throw helio::RangeError(option + ": '" + text + "' is not HOST:PORT");
   std::string host = text.substr(0, colon);
   if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
     host = host.substr(1, host.size() - 2);
@@ -52,7 +67,7 @@ std::pair<std::string, std::uint16_t> split_host_port(const std::string& text) {
     used = 0;
   }
   if (port_text.empty() || used != port_text.size() || port > 65535)
-    throw helio::RangeError("--listen: '" + text + "': port must be 0..65535");
+    throw helio::RangeError(option + ": '" + text + "': port must be 0..65535");
   return {host, static_cast<std::uint16_t>(port)};
 }
 
@@ -69,18 +84,17 @@ std::string read_token(const std::string& file) {
   return token;
 }
 
-int run_serve(const ServeOptions& o) {
-  using namespace helio::server;
-  ServerOptions so;
-  so.limits = o.limits;
-  so.threads = o.threads;
-  so.workers = o.workers;
-  so.drain_timeout_s = o.drain_timeout_s;
-  if (!o.token_file.empty()) so.token = read_token(o.token_file);
-  // The environment outlives the server (declared first, destroyed last).
+/// What `helio serve` serves: one bundle's world or a city of tiles, and what the servers
+/// are told about it. Declared before the servers, destroyed after them.
+struct Served {
   std::optional<helio::app::World> world;
-  std::unique_ptr<helio::app::CityEnvironment> city_env;
-  std::unique_ptr<Server> server;
+  std::unique_ptr<helio::app::CityEnvironment> city;
+  const helio::shadow::Environment* env = nullptr;
+  std::optional<helio::server::BundleInfo> info;
+  helio::server::CityServices services;
+};
+
+void open_served(const ServeOptions& o, Served& s) {
   helio::app::WorldUse use;
   use.max_clearance_m = o.clearance_max_m;
   if (helio::mapping::is_city(o.bundle)) {
@@ -90,42 +104,143 @@ int run_serve(const ServeOptions& o) {
     co.use = use;
     if (o.exact) co.shadow_mode = helio::shadow::ShadowMode::exact;
     std::cerr << "helio serve: city " << o.bundle << "\n";
-    city_env = std::make_unique<helio::app::CityEnvironment>(o.bundle, o.atlas, co);
-    CityServices services;
-    services.from_wgs84 = [c = city_env.get()](const Eigen::Vector3d& g) {
+    s.city = std::make_unique<helio::app::CityEnvironment>(o.bundle, o.atlas, co);
+    s.services.from_wgs84 = [c = s.city.get()](const Eigen::Vector3d& g) {
       return c->from_wgs84(g);
     };
     // A tile's clearance map is built on its first clearance query: always on a worker.
-    services.clearance_ready = [] { return false; };
-    server = std::make_unique<Server>(*city_env, so, city_env->info(), services);
+    s.services.clearance_ready = [] { return false; };
+    s.env = s.city.get();
+    s.info = s.city->info();
+    return;
+  }
+  helio::app::WorldSource source;
+  source.bundle = o.bundle;
+  source.atlas = o.atlas;
+  if (o.exact) source.shadow_mode = helio::shadow::ShadowMode::exact;
+  std::cerr << "helio serve: loading " << o.bundle << "\n";
+  s.world.emplace(helio::app::open_world(source, use));
+  s.env = s.world->env.get();
+  s.info = s.world->info;
+  s.services = s.world->services();
+}
+
+/// A city's tiles for the viewer (docs/protocol.md, "HTTP bridge"): vertices are CRS metres
+/// (easting, northing, height) minus `offset`, so that every tile lands in one scene and
+/// float32 keeps millimetres. Each tile's bundle frame goes to the CRS exactly, point by point
+/// through PROJ: the tile's topocentric frame to WGS 84 (LocalFrame), then WGS 84 to the CRS
+/// (the city's own conversion), heights carried through as the import does.
+class CityTiles {
+ public:
+  explicit CityTiles(const helio::app::CityEnvironment& city) : city_(city) {
+    Eigen::AlignedBox2d extent;
+    double h = std::numeric_limits<double>::infinity();
+    for (const auto& t : city.manifest().tiles) {
+      extent.extend(t.bounds);
+      h = std::min(h, t.origin.h_m);
+    }
+    const Eigen::Vector2d c = extent.center();
+    offset_ = {std::round(c.x()), std::round(c.y()), std::round(h)};
+  }
+
+  std::string tiles_json() const {
+    const auto& m = city_.manifest();
+    nlohmann::json tiles = nlohmann::json::array();
+    for (const auto& t : m.tiles) {
+      // Heights from the tile's metadata (its buildings' box about the tile origin).
+      const auto meta = helio::mapping::load_bundle_metadata(city_.city_dir() / t.file);
+      double lo = t.origin.h_m, hi = t.origin.h_m;
+      if (!meta.bbox.isEmpty()) lo += meta.bbox.min().z(), hi += meta.bbox.max().z();
+      tiles.push_back({{"id", t.id},
+                       {"min", {t.bounds.min().x(), t.bounds.min().y(), lo}},
+                       {"max", {t.bounds.max().x(), t.bounds.max().y(), hi}},
+                       {"buildings", t.buildings}});
+    }
+    return nlohmann::json{{"crs", m.crs},
+                          {"reference_offset", {offset_.x(), offset_.y(), offset_.z()}},
+                          {"tile_size_m", m.tile_size_m},
+                          {"tiles", std::move(tiles)}}
+        .dump();
+  }
+
+  std::optional<std::string> tile_glb(const std::string& id) const {
+    const helio::mapping::CityTile* tile = nullptr;
+    for (const auto& t : city_.manifest().tiles)
+      if (t.id == id) tile = &t;
+    if (!tile) return std::nullopt;
+    {
+      std::lock_guard lock(mutex_);
+      if (auto it = cache_.find(id); it != cache_.end()) return it->second;
+    }
+    auto bundle = helio::mapping::load_bundle_geometry(city_.city_dir() / tile->file);
+    // Meshes of other tiles' buildings reaching in are served by their own tile.
+    const std::unordered_set<std::string> copies(bundle.metadata.neighbour_buildings.begin(),
+                                                 bundle.metadata.neighbour_buildings.end());
+    std::erase_if(bundle.buildings, [&](const auto& b) { return copies.contains(b.id); });
+    const helio::mapping::LocalFrame frame(tile->origin);
+    const auto meshes = helio::server::building_meshes(bundle, [&](const Eigen::Vector3d& v) {
+      const helio::mapping::GeoPoint g = frame.to_geodetic(v);
+      return Eigen::Vector3d(city_.from_wgs84({g.lat_deg, g.lon_deg, g.h_m}) - offset_);
+    });
+    std::string glb = helio::server::meshes_to_glb(meshes);
+    std::lock_guard lock(mutex_);
+    if (cache_.size() >= kCachedTiles) cache_.erase(cache_.begin());
+    cache_.emplace(id, glb);
+    return glb;
+  }
+
+ private:
+  static constexpr std::size_t kCachedTiles = 16;
+  const helio::app::CityEnvironment& city_;
+  Eigen::Vector3d offset_;
+  mutable std::mutex mutex_;
+  mutable std::map<std::string, std::string> cache_;
+};
+
+/// The bridge's content: the viewer, the scene or the tiles, the replay.
+helio::server::HttpContent http_content(const ServeOptions& o, const Served& s) {
+  helio::server::HttpContent c;
+  c.viewer_dir = o.viewer;
+  if (s.city) {
+    auto tiles = std::make_shared<CityTiles>(*s.city);
+    c.tiles_json = [tiles] { return tiles->tiles_json(); };
+    c.tile_glb = [tiles](const std::string& id) { return tiles->tile_glb(id); };
   } else {
-    helio::app::WorldSource source;
-    source.bundle = o.bundle;
-    source.atlas = o.atlas;
-    if (o.exact) source.shadow_mode = helio::shadow::ShadowMode::exact;
-    std::cerr << "helio serve: loading " << o.bundle << "\n";
-    world.emplace(helio::app::open_world(source, use));
-    server = std::make_unique<Server>(*world->env, so, world->info, world->services());
+    // Built on first request, then kept (the bundle does not change while served).
+    struct Scene {
+      std::once_flag once;
+      std::string glb;
+    };
+    auto scene = std::make_shared<Scene>();
+    c.scene_glb = [scene, bundle = s.world->bundle] {
+      std::call_once(scene->once, [&] {
+        scene->glb = helio::server::meshes_to_glb(helio::server::building_meshes(*bundle));
+      });
+      return scene->glb;
+    };
   }
-  std::vector<std::string> listen = o.listen;
-  if (listen.empty() && o.socket.empty()) listen.push_back("127.0.0.1:7531");
-  for (const auto& l : listen) {
-    const auto [host, port] = split_host_port(l);
-    const std::uint16_t bound = server->listen_tcp(host, port);
-    std::cout << "listening tcp " << host << ":" << bound << std::endl;
+  if (!o.replay.empty()) {
+    std::filesystem::path f = o.replay;
+    if (std::filesystem::is_directory(f)) f /= "replay.json";
+    if (!std::filesystem::is_regular_file(f))
+      throw helio::InputError("--replay " + o.replay + ": no " + f.string() +
+                              " (a directory written by helio simulate --out)");
+    c.replay_file = f;
   }
-  if (!o.socket.empty()) {
-    server->listen_unix(o.socket);
-    std::cout << "listening unix " << o.socket << std::endl;
-  }
-  server->stop_on_signals();
-  server->start();
+  return c;
+}
+
+/// Builds the clearance map meanwhile (see below), waits for a signal to stop the servers,
+/// then for them.
+int wait_for_stop(const ServeOptions& o, Served& served, helio::server::Server& server,
+                  helio::server::HttpBridge* http) {
   // The clearance map (a distance transform of the whole bundle, ~30 s for the Berlin tile
   // at 1 m) is built on first use; build it now, off the I/O threads, so that the first
   // clearance request does not wait that long. Queries meanwhile are answered; clearance
   // ones wait for it (std::call_once in LocalEnvironment).
   std::thread warm;
   std::atomic<bool> warm_done{false};
+  auto& world = served.world;
   if (!o.no_warm && world)
     warm = std::thread([&world, &warm_done] {
       try {
@@ -136,7 +251,11 @@ int run_serve(const ServeOptions& o) {
       }
       warm_done = true;
     });
-  const bool workers_done = server->wait();
+  const bool workers_done = server.wait();  // returns once a signal has stopped it
+  if (http) {
+    http->stop();
+    http->wait();
+  }
   if (!workers_done || (warm.joinable() && !warm_done)) {
     // A slow request inside one long exact Boolean step (which cannot be interrupted), or
     // the clearance map still building: nothing is written by the server, so end the
@@ -147,6 +266,46 @@ int run_serve(const ServeOptions& o) {
   if (warm.joinable()) warm.join();
   std::cerr << "helio serve: stopped\n";
   return 0;
+}
+
+int run_serve(const ServeOptions& o) {
+  using namespace helio::server;
+  ServerOptions so;
+  so.limits = o.limits;
+  so.threads = o.threads;
+  so.workers = o.workers;
+  so.drain_timeout_s = o.drain_timeout_s;
+  if (!o.token_file.empty()) so.token = read_token(o.token_file);
+  Served served;  // outlives the servers (declared first, destroyed last)
+  open_served(o, served);
+  // The socket server also runs with --http alone (listening nowhere): it owns the signals.
+  auto server = std::make_unique<Server>(*served.env, so, served.info, served.services);
+  std::unique_ptr<HttpBridge> http;
+  if (!o.http.empty())
+    http = std::make_unique<HttpBridge>(*served.env, so, served.info, served.services,
+                                        http_content(o, served));
+  std::vector<std::string> listen = o.listen;
+  if (listen.empty() && o.socket.empty() && !http) listen.push_back("127.0.0.1:7531");
+  for (const auto& l : listen) {
+    const auto [host, port] = split_host_port(l);
+    const std::uint16_t bound = server->listen_tcp(host, port);
+    std::cout << "listening tcp " << host << ":" << bound << std::endl;
+  }
+  if (!o.socket.empty()) {
+    server->listen_unix(o.socket);
+    std::cout << "listening unix " << o.socket << std::endl;
+  }
+  if (http) {
+    const auto [host, port] = split_host_port(o.http, "--http");
+    const std::uint16_t bound = http->listen(host, port);
+    std::cout << "listening http " << host << ":" << bound << std::endl;
+    const std::string url_host = host.find(':') != std::string::npos ? "[" + host + "]" : host;
+    std::cerr << "helio serve: viewer at http://" << url_host << ":" << bound << "/\n";
+  }
+  server->stop_on_signals();
+  server->start();
+  if (http) http->start();
+  return wait_for_stop(o, served, *server, http.get());
 }
 
 const helio::cli::RegisterCommand kRegisterServe{[](CLI::App& app) -> std::function<int()> {
@@ -168,6 +327,17 @@ const helio::cli::RegisterCommand kRegisterServe{[](CLI::App& app) -> std::funct
                   "TCP address HOST:PORT to listen on, repeatable (default 127.0.0.1:7531 when "
                   "no --socket; port 0 picks one). Non-loopback needs --token-file");
   sub->add_option("--socket", o->socket, "Unix socket path to listen on (created with mode 0600)");
+  sub->add_option("--http", o->http,
+                  "Serve the web viewer and the HTTP bridge (POST /rpc, GET /api/...) on "
+                  "HOST:PORT or PORT (127.0.0.1; port 0 picks one). Non-loopback needs "
+                  "--token-file, whose token every /rpc and /api/ request then carries as "
+                  "'Authorization: Bearer TOKEN'");
+  sub->add_option(
+      "--viewer", o->viewer,
+      "Directory of the viewer's files for --http (default: the build's, " + o->viewer + ")");
+  sub->add_option("--replay", o->replay,
+                  "A directory written by helio simulate (its replay.json), served at "
+                  "GET /api/replay with --http");
   sub->add_option("--token-file", o->token_file,
                   "File whose first line is the token clients must send in hello (>= 16 chars)");
   sub->add_option("--threads", o->threads, "I/O threads (default: number of cores)");
