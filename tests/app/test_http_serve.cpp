@@ -229,6 +229,9 @@ TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
   }
   EXPECT_EQ(get(port, "/api/tiles")->status, 404);  // a bundle has no tiles
   EXPECT_EQ(serve.terminate(), 0) << serve.err();
+  // The default viewer directory is the build's, named in the help.
+  const auto help = helio::test::run_cli("serve --help");
+  EXPECT_NE(help.out.find("viewer/dist"), std::string::npos) << help.out;
 }
 
 TEST_F(HttpServe, CityTilesLineUpInTheCrsAboutTheReferenceOffset) {

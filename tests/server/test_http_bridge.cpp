@@ -18,6 +18,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <string>
 #include <vector>
 
@@ -56,10 +57,13 @@ struct RunningBridge {
 json without_timing(json j) {
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end();) {
-      if (it.key() == "planning_time_ms")
+      const std::string& k = it.key();
+      if (k.size() > 8 && k.compare(k.size() - 8, 8, "_time_ms") == 0) {  // planning_, lattice_
         it = j.erase(it);
-      else
-        *it++ = without_timing(*it);
+      } else {
+        *it = without_timing(*it);
+        ++it;
+      }
     }
   } else if (j.is_array()) {
     for (auto& e : j) e = without_timing(e);
@@ -109,6 +113,11 @@ TEST(HttpBridge, RpcRepliesEqualTheSocketServersForEveryKindOfRequest) {
     const json got = json::parse(res->body, nullptr, false);
     EXPECT_EQ(without_timing(got), without_timing(expected)) << request;
   }
+  // curl -d sends application/x-www-form-urlencoded: the body is still the request.
+  const auto form = client.Post("/rpc", request_lines()[1], "application/x-www-form-urlencoded");
+  ASSERT_TRUE(form);
+  line.send(request_lines()[1] + "\n");
+  EXPECT_EQ(json::parse(form->body), json::parse(*line.read_line()));
   // The checks above cover what the list claims: a result, each error code.
   const auto code = [&](const std::string& r) {
     return json::parse(client.Post("/rpc", r, "application/json")->body);
@@ -133,6 +142,58 @@ TEST(HttpBridge, SlowRequestsKeepTheTimeLimitOfTheSocketServer) {
   const auto res = http.client().Post("/rpc", request, "application/json");
   ASSERT_TRUE(res);
   EXPECT_EQ(json::parse(res->body), expected);
+}
+
+/// BoxEnv whose sun() blocks while the gate is closed (shadow_volume calls it on the worker).
+class SunGatedEnv final : public shadow::Environment {
+ public:
+  Eigen::AlignedBox3d bounds() const override { return box_.bounds(); }
+  shadow::Occupancy occupancy(const Eigen::Vector3d& p) const override { return box_.occupancy(p); }
+  double clearance(const Eigen::Vector3d& p) const override { return box_.clearance(p); }
+  bool sunlit(const Eigen::Vector3d& p, shadow::UtcTime t) const override {
+    return box_.sunlit(p, t);
+  }
+  double solar_power(const shadow::Pose& pose, shadow::UtcTime t) const override {
+    return box_.solar_power(pose, t);
+  }
+  shadow::SunPosition sun(shadow::UtcTime t) const override {
+    gate.hold();
+    return box_.sun(t);
+  }
+  mutable Gate gate;
+
+ private:
+  BoxEnv box_;
+};
+
+TEST(HttpBridge, AFullQueueOfSlowRequestsAnswersBusyAsTheSocketServer) {
+  SunGatedEnv env;
+  ServerOptions o;
+  o.workers = 1;
+  o.limits.max_queued_jobs = 0;  // one slow request at a time, none waiting
+  o.limits.max_request_time_s = 60;
+  RunningServer socket(env, o, {box_city()});
+  RunningBridge http(env, o, {box_city()});
+  const json volume = req(1, "shadow_volume", {{"building", 0}, {"time", kNoon}});
+  env.gate.close();
+  // The bridge's one worker is held at the gate by a first request.
+  auto first = std::async(std::launch::async, [&] {
+    return http.client().Post("/rpc", volume.dump(), "application/json");
+  });
+  ASSERT_TRUE(env.gate.wait_inside(1));
+  const auto busy = http.client().Post("/rpc", volume.dump(), "application/json");
+  ASSERT_TRUE(busy);
+  EXPECT_EQ(error_code_of(json::parse(busy->body)), error_code::kBusy) << busy->body;
+  // The socket server, its worker held the same way, answers the same.
+  LineClient a(socket.port, 30.0), b(socket.port, 30.0);
+  a.send_json(volume);
+  ASSERT_TRUE(env.gate.wait_inside(2));
+  EXPECT_EQ(json::parse(busy->body), b.call(volume));
+  env.gate.open();
+  const auto done = first.get();
+  ASSERT_TRUE(done);
+  EXPECT_EQ(json::parse(done->body), a.read_json());
+  EXPECT_EQ(json::parse(done->body)["result"]["status"], "ok");
 }
 
 TEST(HttpBridge, TokenIsRequiredAsABearerHeaderOnRpcAndApi) {
@@ -275,7 +336,7 @@ TEST(HttpBridge, MissingViewerDirectoryIsNamedAndTheRestStillAnswers) {
   const auto rpc =
       c.Post("/rpc", req(1, "occupied", {{"point", {15, 15, 5}}}).dump(), "text/plain");
   ASSERT_TRUE(rpc);
-  EXPECT_EQ(json::parse(rpc->body)["result"]["occupancy"], "occupied") << rpc->body;
+  EXPECT_EQ(json::parse(rpc->body)["result"]["occupied"], true) << rpc->body;
   // Endpoints without content say so in a JSON error.
   for (const std::string path :
        {"/api/scene.glb", "/api/tiles", "/api/tiles/1_2.glb", "/api/replay", "/api/nothing"}) {
@@ -348,9 +409,18 @@ TEST(HttpBridge, SurvivesJunkAndClientsClosingMidRequest) {
   ASSERT_TRUE(big);
   EXPECT_EQ(big->status, 413);
   EXPECT_EQ(error_code_of(json::parse(big->body)), error_code::kLimitExceeded) << big->body;
+  // HTTP's own errors elsewhere: JSON with the status.
+  const auto elsewhere = c.Post("/elsewhere", std::string(5000, ' '), "text/plain");
+  ASSERT_TRUE(elsewhere);
+  EXPECT_EQ(elsewhere->status, 413);
+  EXPECT_EQ(json::parse(elsewhere->body)["error"]["status"], 413) << elsewhere->body;
+  const auto no_route = c.Post("/elsewhere", "x", "text/plain");
+  ASSERT_TRUE(no_route);
+  EXPECT_EQ(no_route->status, 404);
+  EXPECT_EQ(json::parse(no_route->body)["error"]["status"], 404) << no_route->body;
   const auto r = c.Post("/rpc", req(1, "occupied", {{"point", {15, 15, 5}}}).dump(), "text/plain");
   ASSERT_TRUE(r);
-  EXPECT_EQ(json::parse(r->body)["result"]["occupancy"], "occupied");
+  EXPECT_EQ(json::parse(r->body)["result"]["occupied"], true);
 }
 
 }  // namespace
