@@ -229,6 +229,10 @@ TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
   }
   EXPECT_EQ(get(port, "/api/tiles")->status, 404);  // a bundle has no tiles
   EXPECT_EQ(serve.terminate(), 0) << serve.err();
+  // Beyond loopback only with a token.
+  const auto open = helio::test::run_cli("serve " + bundle_dir.string() + " --http 0.0.0.0:0");
+  EXPECT_NE(open.exit_code, 0);
+  EXPECT_NE(open.err.find("not a loopback address"), std::string::npos) << open.err;
   // The default viewer directory is the build's, named in the help.
   const auto help = helio::test::run_cli("serve --help");
   EXPECT_NE(help.out.find("viewer/dist"), std::string::npos) << help.out;
