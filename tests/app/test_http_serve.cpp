@@ -216,6 +216,11 @@ TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
     for (const auto& v : b.vertices) zmin = std::min(zmin, v.z()), zmax = std::max(zmax, v.z());
     const double height = std::isfinite(b.height_m) ? b.height_m : zmax - zmin;
     EXPECT_NEAR(n["extras"]["height_m"].get<double>(), height, 1e-9) << name;
+    EXPECT_EQ(n["extras"]["height_source"], std::isfinite(b.height_m) ? "attribute" : "geometry");
+    if (b.parent_id.empty())
+      EXPECT_FALSE(n["extras"].contains("parent_id")) << name;
+    else
+      EXPECT_EQ(n["extras"]["parent_id"], b.parent_id) << name;
   }
   EXPECT_EQ(names.size(), expected.size());
 
@@ -256,9 +261,22 @@ TEST_F(HttpServe, CityTilesLineUpInTheCrsAboutTheReferenceOffset) {
     EXPECT_EQ(tiles["tiles"][i]["min"][1].get<double>(), t.bounds.min().y());
     EXPECT_EQ(tiles["tiles"][i]["max"][0].get<double>(), t.bounds.max().x());
     EXPECT_EQ(tiles["tiles"][i]["max"][1].get<double>(), t.bounds.max().y());
+    EXPECT_EQ(tiles["tiles"][i]["buildings"], t.buildings);
+    const auto meta = helio::mapping::load_bundle_metadata(city() / t.file);
+    EXPECT_NEAR(tiles["tiles"][i]["min"][2].get<double>(), t.origin.h_m + meta.bbox.min().z(),
+                1e-9);
+    EXPECT_NEAR(tiles["tiles"][i]["max"][2].get<double>(), t.origin.h_m + meta.bbox.max().z(),
+                1e-9);
   }
   const Eigen::Vector3d offset(tiles["reference_offset"][0], tiles["reference_offset"][1],
                                tiles["reference_offset"][2]);
+  // The centre of the tiles' extent in whole metres, at the lowest tile origin.
+  Eigen::AlignedBox2d extent;
+  double lowest = 1e9;
+  for (const auto& t : manifest.tiles)
+    extent.extend(t.bounds), lowest = std::min(lowest, t.origin.h_m);
+  EXPECT_EQ(offset, Eigen::Vector3d(std::round(extent.center().x()),
+                                    std::round(extent.center().y()), std::round(lowest)));
 
   const auto& tile = busiest(manifest);
   const auto res = get(port, "/api/tiles/" + tile.id + ".glb");
@@ -340,6 +358,15 @@ TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
     EXPECT_EQ(s["mode"], rows[k][7]) << k;
     EXPECT_NEAR(s["battery_j"].get<double>(), std::stod(rows[k][10]), 1.5e-3) << k;
     EXPECT_EQ(s["sunlit"].get<bool>(), rows[k][11] == "1") << k;
+    if (k + 1 < rows.size()) {
+      // heading_deg from true north eastward: the direction the vehicle moves next (the
+      // vehicle turns at most 120 deg/s, 6 deg a step).
+      const double dx = std::stod(rows[k + 1][1]) - std::stod(rows[k][1]);
+      const double dy = std::stod(rows[k + 1][2]) - std::stod(rows[k][2]);
+      const double moving = std::atan2(dx, dy) * 180.0 / M_PI;
+      const double diff = std::remainder(s["heading_deg"].get<double>() - moving, 360.0);
+      EXPECT_LT(std::abs(diff), 8.0) << "step " << k;
+    }
     if (k > 0 && rows[k][7] != rows[k - 1][7])
       switches.push_back(
           {{"t_s", std::stod(rows[k][0])}, {"from", rows[k - 1][7]}, {"to", rows[k][7]}});

@@ -218,6 +218,8 @@ TEST(HttpBridge, TokenIsRequiredAsABearerHeaderOnRpcAndApi) {
     EXPECT_EQ(api->status, 401);
     EXPECT_EQ(error_code_of(json::parse(api->body)), error_code::kUnauthorized) << api->body;
   }
+  // The viewer's files need none (no viewer directory here: 404, not 401).
+  EXPECT_EQ(c.Get("/index.html")->status, 404);
   const httplib::Headers right{{"Authorization", "Bearer " + o.token}};
   const auto rpc = c.Post("/rpc", right, info, "application/json");
   ASSERT_TRUE(rpc);
