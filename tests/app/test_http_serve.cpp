@@ -217,10 +217,11 @@ TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
     const double height = std::isfinite(b.height_m) ? b.height_m : zmax - zmin;
     EXPECT_NEAR(n["extras"]["height_m"].get<double>(), height, 1e-9) << name;
     EXPECT_EQ(n["extras"]["height_source"], std::isfinite(b.height_m) ? "attribute" : "geometry");
-    if (b.parent_id.empty())
+    if (b.parent_id.empty()) {
       EXPECT_FALSE(n["extras"].contains("parent_id")) << name;
-    else
+    } else {
       EXPECT_EQ(n["extras"]["parent_id"], b.parent_id) << name;
+    }
   }
   EXPECT_EQ(names.size(), expected.size());
 
@@ -352,7 +353,9 @@ TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
   for (std::size_t k = 0; k < rows.size(); ++k) {
     const json& s = steps[k];
     EXPECT_NEAR(s["t_s"].get<double>(), std::stod(rows[k][0]), 1e-9) << k;
-    if (k > 0) EXPECT_GT(s["t_s"].get<double>(), steps[k - 1]["t_s"].get<double>()) << k;
+    if (k > 0) {
+      EXPECT_GT(s["t_s"].get<double>(), steps[k - 1]["t_s"].get<double>()) << k;
+    }
     for (int a = 0; a < 3; ++a)
       EXPECT_NEAR(s["position"][a].get<double>(), std::stod(rows[k][1 + a]), 1.5e-3) << k;
     EXPECT_EQ(s["mode"], rows[k][7]) << k;

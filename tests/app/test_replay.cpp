@@ -31,7 +31,9 @@ TEST(Replay, DetectionsAreThinnedToTheCapAndOnlyOnFrameSteps) {
   std::size_t total = 0, frames_with_returns = 0;
   for (std::size_t k = 0; k < replay["steps"].size(); ++k) {
     const std::size_t n = replay["steps"][k]["detections"].size();
-    if (k % std::size_t(every) != 0) EXPECT_EQ(n, 0u) << "step " << k << " is between frames";
+    if (k % std::size_t(every) != 0) {
+      EXPECT_EQ(n, 0u) << "step " << k << " is between frames";
+    }
     total += n;
     frames_with_returns += n > 0;
   }
