@@ -326,6 +326,41 @@ double obstacle_distance(const json& o, const Eigen::Vector3d& p, double t) {
   return outside > 0 ? outside : -d.maxCoeff();
 }
 
+/// The rows of a CSV file after its header, split at commas.
+std::vector<std::vector<std::string>> csv_rows(const fs::path& file) {
+  std::istringstream csv(helio::test::read_file(file));
+  std::string line;
+  std::getline(csv, line);  // header
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cells;
+    std::istringstream l(line);
+    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+/// Checks that every detection of the replay's steps is a return off the known map, so on an
+/// unknown obstacle's surface (range noise 3 cm), none farther than the sensor's 60 m; returns
+/// how many there are.
+std::size_t detections_checked(const json& steps, const json& obstacles) {
+  std::size_t detections = 0;
+  for (const json& s : steps) {
+    const Eigen::Vector3d p(s["position"][0], s["position"][1], s["position"][2]);
+    for (const json& d : s["detections"]) {
+      const Eigen::Vector3d q(d[0], d[1], d[2]);
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const json& o : obstacles)
+        nearest = std::min(nearest, obstacle_distance(o, q, s["t_s"]));
+      EXPECT_LT(nearest, 0.25) << "detection at t " << s["t_s"] << " is on no obstacle";
+      EXPECT_LT((q - p).norm(), 60.5);
+      ++detections;
+    }
+  }
+  return detections;
+}
+
 TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
   const fs::path scenario = fs::path(HELIO_ASSETS_DIR) / "scenarios" / "report_dynamic_urban.json";
   const fs::path out = dir_ / "sim";
@@ -336,16 +371,7 @@ TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
   EXPECT_EQ(replay["outcome"], "reached_goal");
 
   // steps.csv (written by the same run, read here as text) is the truth for every step.
-  std::istringstream csv(helio::test::read_file(out / "steps.csv"));
-  std::string line;
-  std::getline(csv, line);  // header: t,x,y,z,heading,speed,turn_rate,mode,...
-  std::vector<std::vector<std::string>> rows;
-  while (std::getline(csv, line)) {
-    std::vector<std::string> cells;
-    std::istringstream l(line);
-    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
-    rows.push_back(cells);
-  }
+  const auto rows = csv_rows(out / "steps.csv");
   const json& steps = replay["steps"];
   ASSERT_EQ(steps.size(), rows.size());
   ASSERT_GT(rows.size(), 100u);
@@ -377,25 +403,10 @@ TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
   EXPECT_GE(switches.size(), 2u) << "the scenario avoids at least one obstacle";
   EXPECT_EQ(replay["mode_switches"], switches);
 
-  // Detections: returns off the known map, so on an unknown obstacle's surface (range noise
-  // 3 cm), none farther than the sensor's 60 m.
   const json sc = json::parse(helio::test::read_file(scenario));
   const json& obstacles = sc["avoidance"]["obstacles"];
   ASSERT_EQ(replay["obstacles"].size(), obstacles.size());
-  std::size_t detections = 0;
-  for (const json& s : steps) {
-    const Eigen::Vector3d p(s["position"][0], s["position"][1], s["position"][2]);
-    for (const json& d : s["detections"]) {
-      const Eigen::Vector3d q(d[0], d[1], d[2]);
-      double nearest = std::numeric_limits<double>::infinity();
-      for (const json& o : obstacles)
-        nearest = std::min(nearest, obstacle_distance(o, q, s["t_s"]));
-      EXPECT_LT(nearest, 0.25) << "detection at t " << s["t_s"] << " is on no obstacle";
-      EXPECT_LT((q - p).norm(), 60.5);
-      ++detections;
-    }
-  }
-  EXPECT_GT(detections, 50u);
+  EXPECT_GT(detections_checked(steps, obstacles), 50u);
   EXPECT_FALSE(replay["global_path"].empty());
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
     EXPECT_EQ(replay["obstacles"][i]["id"], obstacles[i]["name"]);
