@@ -124,3 +124,6 @@ set_tests_properties(helio_format PROPERTIES LABELS format)
 # GIS outputs (tests/app/test_gis_*.cpp, docs/gis.md): GeoTIFFs read back with GDAL, frames
 # checked against PROJ, glTF contents imported with assimp.
 target_link_libraries(helio_app_tests PRIVATE GDAL::GDAL PROJ::proj assimp::assimp)
+# The HTTP bridge's tests talk to it with cpp-httplib's client (server/CMakeLists.txt).
+target_link_libraries(helio_server_tests PRIVATE helio_httplib)
+target_link_libraries(helio_app_tests PRIVATE helio_httplib)
