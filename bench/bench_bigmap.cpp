@@ -8,13 +8,18 @@
 //   3. the plain binary-heap A* (QueueKind::BinaryHeap, no pruning) on a reused search;
 //   4. plan() with no workspace (a fresh search per query, its pages mapped on touch);
 //   5. "before" (the code before this benchmark): every query paid the dense search arrays'
-//      allocation and zeroing (18 bytes per node); measured on a few queries.
+//      allocation and zeroing (18 bytes per node); measured on a few queries;
+//   6. Jump Point Search (planning/src/jps.cpp): plan() with planner jps, and the bare search
+//      (JumpPointSearch reused), on the eager lattice, lengths checked against run 1.
 // Prints mean search ms, mean per-query ms (the whole plan() call: endpoint checks, search,
 // path evaluation), map bytes per cell (environment + lattice) and peak RSS.
 // Usage: bench_bigmap [--queries N] [--nx X --ny Y --nz Z] [--kind city|cave|both]
+//   [--runs all|core] (core: runs 1, 3 and 6 only, the A*, binary-heap and JPS rows)
+//   [--jps-slack CELLS] (the bare JPS run's f slack, default 0 as planner jps)
 // Results: docs/performance.md, "Big voxel maps (bench/bench_bigmap.cpp)".
 #include "app/big_map_gen.hpp"
 #include "helio/planning/astar.hpp"
+#include "helio/planning/jps.hpp"
 #include "helio/planning/plan.hpp"
 #include "helio/planning/plan_workspace.hpp"
 
@@ -83,10 +88,10 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> solvable_pairs(const Lattic
   std::exit(1);
 }
 
-PlanRequest base_request(const shadow::Environment& env) {
+PlanRequest base_request(const shadow::Environment& env, const char* planner = "astar") {
   PlanRequest r;  // as `helio plan --map` sets it up (app/cli/cmd_plan.cpp run_quick)
   r.objective = Objective::Length;
-  r.planner = "astar";
+  r.planner = planner;
   r.resolution_m = 1;
   r.vehicle.z_min_m = env.bounds().min().z() + 0.5;
   r.vehicle.z_max_m = env.bounds().max().z() - 0.5;
@@ -95,8 +100,9 @@ PlanRequest base_request(const shadow::Environment& env) {
 
 struct Stats {
   double search_ms = 0, query_ms = 0, max_query_ms = 0;
-  std::size_t expanded = 0, n = 0;
-  void add(double search, double query, std::size_t exp) {
+  std::size_t expanded = 0, n = 0, scanned = 0;
+  void add(double search, double query, std::size_t exp, std::size_t scan = 0) {
+    scanned += scan;
     search_ms += search;
     query_ms += query;
     max_query_ms = std::max(max_query_ms, query);
@@ -109,15 +115,17 @@ struct Stats {
         "mean expanded %9.0f\n",
         what, search_ms / double(n), query_ms / double(n), max_query_ms,
         double(expanded) / double(n));
+    if (scanned)
+      std::printf("    mean nodes scanned by jumps: %.0f\n", double(scanned) / double(n));
   }
 };
 
 /// plan() over the pairs; lengths[i] gets each path's length (m), compared across runs.
 Stats run_plan(const shadow::Environment& env, const Lattice& lat,
                const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs, PlanWorkspace* ws,
-               std::vector<double>& lengths, int& failures) {
+               std::vector<double>& lengths, int& failures, const char* planner = "astar") {
   Stats st;
-  PlanRequest req = base_request(env);
+  PlanRequest req = base_request(env, planner);
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     req.start = lat.position(pairs[i].first);
     req.goal = lat.position(pairs[i].second);
@@ -152,6 +160,32 @@ Stats run_heap(const Lattice& lat,
   return st;
 }
 
+/// JPS on a reused JumpPointSearch; lengths checked against the first run, every path walked
+/// over the lattice's allowed moves (outside the timing).
+Stats run_jps(const Lattice& lat, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
+              const std::vector<double>& lengths, int& failures, double slack) {
+  Stats st;
+  JumpPointSearch jps(lat, slack);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto gp = jps.run(pairs[i].first, pairs[i].second);
+    const double ms = ms_since(t0);
+    st.add(ms, ms, gp.expanded, gp.generated);
+    if (!gp.found || std::abs(gp.cost_m - lengths[i]) > 1e-6 * std::max(1.0, lengths[i]))
+      ++failures;
+    for (std::size_t k = 1; gp.found && k < gp.nodes.size(); ++k) {
+      const Eigen::Vector3i d = lat.coords(gp.nodes[k]) - lat.coords(gp.nodes[k - 1]);
+      const int b = (d.z() + 1) * 9 + (d.y() + 1) * 3 + d.x() + 1;
+      if (d.cwiseAbs().maxCoeff() != 1 ||
+          !((lat.move_mask(gp.nodes[k - 1]) >> (b < 13 ? b : b - 1)) & 1u)) {
+        ++failures;
+        break;
+      }
+    }
+  }
+  return st;
+}
+
 /// What every query cost before: the search's four dense arrays allocated and zeroed.
 double before_overhead_ms(std::size_t nodes, int reps) {
   double total = 0;
@@ -166,7 +200,7 @@ double before_overhead_ms(std::size_t nodes, int reps) {
   return total / reps;
 }
 
-void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
+void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq, bool all_runs, double slack) {
   const char* name = kind == test::BigMapKind::City ? "city" : "cave";
   const auto t0 = std::chrono::steady_clock::now();
   const auto env = test::make_big_map(kind, nx, ny, nz, 20261222);
@@ -194,7 +228,10 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
   run_plan(*env, lat, pairs, &ws, lengths, fail).print("astar, reused PlanWorkspace, eager");
   std::printf("    search state resident after the batch: %.1f MiB\n",
               double(ws.memory_bytes()) / (1 << 20));
-  {
+  run_plan(*env, lat, pairs, nullptr, lengths, fail, "jps").print("jps via plan(), eager");
+  run_jps(lat, pairs, lengths, fail, slack).print("jps, bare search (JumpPointSearch reused)");
+  run_heap(lat, pairs, lengths, fail).print("plain A*: binary heap, no pruning, reused");
+  if (all_runs) {
     LatticeSpec lazy_spec = lattice_spec_for(base);
     lazy_spec.lazy = true;
     const auto t2 = std::chrono::steady_clock::now();
@@ -208,8 +245,7 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
         "%.3f bytes per cell\n",
         make_ms, lazy.blocks_evaluated(), lazy.blocks_total(), double(lazy.memory_bytes()) / cells);
   }
-  run_heap(lat, pairs, lengths, fail).print("plain A*: binary heap, no pruning, reused");
-  {
+  if (all_runs) {
     std::vector<double> l2 = lengths;
     const auto few =
         std::vector(pairs.begin(), pairs.begin() + std::min<std::size_t>(40, pairs.size()));
@@ -221,8 +257,9 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
       "  peak RSS so far (map generation and the flood for the queries included): "
       "%.0f MiB\n",
       peak_rss_mib());
-  std::printf("  before (dense search arrays zeroed per query): + %.1f ms per query\n",
-              before_overhead_ms(lat.size(), 3));
+  if (all_runs)
+    std::printf("  before (dense search arrays zeroed per query): + %.1f ms per query\n",
+                before_overhead_ms(lat.size(), 3));
 }
 
 }  // namespace
@@ -230,7 +267,8 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq) {
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress visible when redirected
   int nx = 896, ny = 390, nz = 255, nq = 300;
-  std::string kind = "both";
+  std::string kind = "both", runs = "all";
+  double slack = 0.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     const int v = std::atoi(argv[i + 1]);
@@ -244,12 +282,23 @@ int main(int argc, char** argv) {
       nz = v;
     else if (a == "--kind")
       kind = argv[i + 1];
+    else if (a == "--jps-slack")
+      slack = std::atof(argv[i + 1]);
+    else if (a == "--runs")
+      runs = argv[i + 1];
     else {
       std::fprintf(stderr, "bench_bigmap: unknown option %s\n", a.c_str());
       return 2;
     }
   }
-  if (kind == "city" || kind == "both") run_kind(test::BigMapKind::City, nx, ny, nz, nq);
-  if (kind == "cave" || kind == "both") run_kind(test::BigMapKind::Cave, nx, ny, nz, nq);
+  if (runs != "all" && runs != "core") {
+    std::fprintf(stderr, "bench_bigmap: --runs must be all or core, not %s\n", runs.c_str());
+    return 2;
+  }
+  const bool all_runs = runs == "all";
+  if (kind == "city" || kind == "both")
+    run_kind(test::BigMapKind::City, nx, ny, nz, nq, all_runs, slack);
+  if (kind == "cave" || kind == "both")
+    run_kind(test::BigMapKind::Cave, nx, ny, nz, nq, all_runs, slack);
   return 0;
 }

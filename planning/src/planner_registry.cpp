@@ -5,6 +5,7 @@
 #include "helio/planning/any_angle.hpp"
 #include "helio/planning/astar.hpp"
 #include "helio/planning/energy_planners.hpp"
+#include "helio/planning/jps.hpp"
 #include "helio/planning/privacy.hpp"
 #include "ompl_baselines.hpp"
 
@@ -71,6 +72,32 @@ PlannerOutput run_dijkstra(const PlannerInput& in) {
 }
 PlannerOutput run_smoothed(const PlannerInput& in) {
   return shortest(in, QueueKind::Bucket, 1, true);
+}
+
+// Jump Point Search serves geometric shortest paths only: its pruning is exact for move costs
+// equal to move lengths, which the energy, time and privacy objectives (and a moving sun) break.
+PlannerOutput run_jps(const PlannerInput& in) {
+  const auto& req = in.request;
+  if (req.objective != Objective::Length)
+    throw RangeError(
+        "plan request: planner 'jps' serves the distance objective only (geometric "
+        "shortest paths), not '" +
+        std::string(to_string(req.objective)) + "'; use astar or the objective's default");
+  if (req.privacy)
+    throw RangeError(
+        "plan request: planner 'jps' does not take privacy regions (geometric "
+        "shortest paths only); use astar or privacy_dp");
+  if (req.time_model != TimeModel::Static)
+    throw RangeError(
+        "plan request: planner 'jps' does not take the moving-sun time model "
+        "(geometric shortest paths only)");
+  JumpPointSearch jps(in.lattice);
+  const auto gp = jps.run(in.start, in.goal, req.limits.max_expansions);
+  if (!gp.found)
+    return gp.limit_hit
+               ? PlannerOutput{PlanStatus::TimeOut, "expansion limit reached", {}, gp.expanded}
+               : not_connected(gp.expanded);
+  return found(in.lattice, gp.nodes, gp.expanded);
 }
 
 PlannerOutput sampling(const PlannerInput& in, bool star) {
@@ -224,6 +251,15 @@ const std::vector<PlannerInfo>& planner_registry() {
        true,
        "A* then line-of-sight shortcutting (Botea et al. 2004)",
        run_smoothed},
+      {"jps",
+       {O::Length},
+       false,
+       true,
+       false,
+       false,
+       "shortest lattice path by Jump Point Search (Harabor & Grastien 2011, in 3D), distance "
+       "objective only; the same lengths as astar, far fewer expansions on big voxel maps",
+       run_jps},
       {"rrt",
        {O::Length},
        false,

@@ -8,6 +8,7 @@
 #include "support/files.hpp"
 
 #include "helio/planning/astar.hpp"
+#include "helio/planning/jps.hpp"
 #include "helio/planning/plan.hpp"
 #include "helio/planning/plan_workspace.hpp"
 #include "helio/planning/prism_scene.hpp"
@@ -111,6 +112,91 @@ TEST_P(BigMapExact, PlanWithWorkspaceMatchesIndependentDijkstra) {
       }
   }
   EXPECT_GT(reached, 60);  // most pairs are connected: the comparison is not vacuous
+}
+
+double dijkstra_to(const app::VoxelGridEnvironment& env, std::size_t s, std::size_t t);
+
+/// The path is a walk over the lattice's allowed moves (every node of every jump) from s to g.
+void expect_lattice_walk(const Lattice& lat, const GridPath& p, std::uint32_t s, std::uint32_t g) {
+  ASSERT_FALSE(p.nodes.empty());
+  EXPECT_EQ(p.nodes.front(), s);
+  EXPECT_EQ(p.nodes.back(), g);
+  for (std::size_t i = 1; i < p.nodes.size(); ++i) {
+    const Eigen::Vector3i d = lat.coords(p.nodes[i]) - lat.coords(p.nodes[i - 1]);
+    ASSERT_EQ(d.cwiseAbs().maxCoeff(), 1) << "step " << i;
+    const int b = (d.z() + 1) * 9 + (d.y() + 1) * 3 + d.x() + 1;
+    ASSERT_TRUE((lat.move_mask(p.nodes[i - 1]) >> (b < 13 ? b : b - 1)) & 1u) << "step " << i;
+  }
+}
+
+// Jump Point Search, reused across queries, and planner jps through plan(), against Dijkstra
+// over the voxel cells on the generator's maps.
+TEST_P(BigMapExact, JpsMatchesIndependentDijkstra) {
+  const auto env = helio::test::make_big_map(GetParam(), 72, 40, 30, 5);
+  const Lattice lat(*env, cell_spec(*env));
+  const auto pts = free_cells(*env, 80, 1234);
+  JumpPointSearch jps(lat);
+  PlanRequest req;
+  req.objective = Objective::Length;
+  req.planner = "jps";
+  req.vehicle.z_min_m = 0.5;
+  req.vehicle.z_max_m = env->nz() - 0.5;
+  int reached = 0, unreached = 0;
+  for (int s = 0; s < 10; ++s) {
+    const auto d = planning::test::dijkstra(
+        lat.size(), pts[s], [&](std::size_t u, auto&& relax) { voxel_edges(*env, u, relax); });
+    for (int g = 10; g < 80; g += 3) {
+      const auto gp = jps.run(pts[s], pts[g]);
+      ASSERT_EQ(gp.found, std::isfinite(d[pts[g]])) << s << " -> " << g;
+      if (!gp.found) {
+        ++unreached;
+        continue;
+      }
+      EXPECT_NEAR(gp.cost_m, d[pts[g]], 1e-9 * d[pts[g]]) << s << " -> " << g;
+      expect_lattice_walk(lat, gp, pts[s], pts[g]);
+      ++reached;
+      if (g % 9 == 1) {  // and through plan(), as `helio plan --map --planner jps` calls it
+        req.start = lat.position(pts[s]);
+        req.goal = lat.position(pts[g]);
+        const auto r = plan(*env, lat, req);
+        ASSERT_EQ(r.status, PlanStatus::Found) << r.reason;
+        EXPECT_NEAR(r.metrics.path_length_m, d[pts[g]], 1e-9 * d[pts[g]]);
+      }
+    }
+  }
+  EXPECT_GT(reached, 150);
+  (void)unreached;
+}
+
+// The full-size maps (896 x 390 x 255) on a lazy lattice: short JPS queries against the
+// early-exit Dijkstra over the voxel cells.
+TEST_P(BigMapExact, JpsFullSizeMapShortQueriesMatchDijkstra) {
+  const auto env = helio::test::make_big_map(GetParam(), 896, 390, 255, 20261222);
+  const Lattice lat(*env, cell_spec(*env, true));
+  JumpPointSearch jps(lat);
+  std::uint64_t st = 77;
+  int found = 0;
+  for (int q = 0; q < 12; ++q) {
+    const auto s = free_cells(*env, 1, st + q)[0];
+    const auto c = lat.coords(s);
+    std::uint32_t g = s;
+    for (int tries = 0; tries < 1000 && g == s; ++tries) {  // a free cell within 15 cells
+      const int x = c.x() + helio::test::rand_int(st, -15, 15);
+      const int y = c.y() + helio::test::rand_int(st, -15, 15);
+      const int z = c.z() + helio::test::rand_int(st, -15, 15);
+      if (lat.inside(x, y, z) && !env->cell_occupied(x, y, z)) g = lat.index(x, y, z);
+    }
+    ASSERT_NE(g, s);
+    const double d = dijkstra_to(*env, s, g);
+    const auto gp = jps.run(s, g);
+    ASSERT_EQ(gp.found, std::isfinite(d)) << q;
+    if (gp.found) {
+      EXPECT_NEAR(gp.cost_m, d, 1e-9 * d) << q;
+      expect_lattice_walk(lat, gp, s, g);
+      ++found;
+    }
+  }
+  EXPECT_GT(found, 6);
 }
 
 INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave),
@@ -332,6 +418,52 @@ TEST(BigMap, CliSummaryOnlyPrintsSummariesWithoutPaths) {
       EXPECT_FALSE(std::isfinite(d[pts[2 * lines + 1]]));
   }
   EXPECT_EQ(lines, 3);
+}
+
+// `helio plan --map FILE --queries FILE --planner jps`: the same lengths as astar, line by line;
+// a non-geometric objective is refused with an error naming the planner and no output.
+TEST(BigMap, CliPlannerJpsGivesAstarLengthsAndRefusesEnergy) {
+  const auto env = helio::test::make_big_map(BigMapKind::Cave, 40, 30, 20, 6);
+  helio::test::TempDir dir("helio_bigmap_jps_");
+  std::ostringstream map;
+  map << "voxel 40 30 20\n";
+  for (int z = 0; z < 20; ++z)
+    for (int y = 0; y < 30; ++y)
+      for (int x = 0; x < 40; ++x)
+        if (env->cell_occupied(x, y, z)) map << x << " " << y << " " << z << "\n";
+  const auto map_file = dir.write("cave.3dmap", map.str());
+  const auto pts = free_cells(*env, 16, 8);
+  std::ostringstream qs;
+  for (int q = 0; q < 8; ++q) {
+    const auto a = pts[2 * q], b = pts[2 * q + 1];
+    qs << a % 40 << " " << a / 40 % 30 << " " << a / 1200 << " " << b % 40 << " " << b / 40 % 30
+       << " " << b / 1200 << "\n";
+  }
+  const auto q_file = dir.write("queries.txt", qs.str());
+  const std::string args =
+      "plan --map " + map_file.string() + " --queries " + q_file.string() + " --summary-only";
+  const auto jps = helio::test::run_cli(args + " --planner jps");
+  const auto astar = helio::test::run_cli(args + " --planner astar");
+  EXPECT_EQ(jps.exit_code, astar.exit_code) << jps.err;
+  std::istringstream jl(jps.out), al(astar.out);
+  std::string j, a;
+  int lines = 0, found = 0;
+  for (; std::getline(jl, j) && std::getline(al, a); ++lines) {
+    const auto jj = nlohmann::json::parse(j), ja = nlohmann::json::parse(a);
+    EXPECT_EQ(jj["planner"], "jps");
+    ASSERT_EQ(jj["status"], ja["status"]) << lines;
+    if (ja["status"] != "found") continue;
+    ++found;
+    EXPECT_NEAR(jj["summary"]["path_length_m"].get<double>(),
+                ja["summary"]["path_length_m"].get<double>(), 1e-9);
+  }
+  EXPECT_EQ(lines, 8);
+  EXPECT_GT(found, 3);
+  const auto refused = helio::test::run_cli(args + " --planner jps --objective energy");
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_TRUE(refused.out.empty()) << refused.out;
+  EXPECT_NE(refused.err.find("'jps'"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("energy"), std::string::npos) << refused.err;
 }
 
 }  // namespace
