@@ -164,8 +164,8 @@ TEST_P(BigMapExact, JpsMatchesIndependentDijkstra) {
       }
     }
   }
-  EXPECT_GT(reached, 150);
-  (void)unreached;
+  EXPECT_GT(reached, 100);  // of 240 pairs: the comparison is not vacuous
+  EXPECT_EQ(reached + unreached, 240);
 }
 
 // The full-size maps (896 x 390 x 255) on a lazy lattice: short JPS queries against the

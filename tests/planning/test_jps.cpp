@@ -147,7 +147,8 @@ TEST(Jps, ExchangeLemmaHoldsForEveryPairOfMoves) {
     }
 }
 
-// Hundreds of random queries on random maps of four obstacle densities: JPS's lengths equal
+// Hundreds of random queries on random maps of five obstacle densities (one map in three cut by
+// a closed wall): JPS's lengths equal
 // Dijkstra's to 1e-9 relative, no-path cases agree, every path is a walk over allowed moves.
 TEST(Jps, MatchesIndependentDijkstraOnRandomMaps) {
   const int nx = 22, ny = 17, nz = 12;
@@ -159,6 +160,9 @@ TEST(Jps, MatchesIndependentDijkstraOnRandomMaps) {
     for (int map = 0; map < 3; ++map) {
       GridEnv env(nx, ny, nz, 1.0, 0.0);
       random_map(env, nx, ny, nz, rng, dens.boxes, dens.p_cell);
+      if (map == 2)  // a closed wall across the map: queries across it have no path
+        for (int k = 0; k < nz; ++k)
+          for (int j = 0; j < ny; ++j) env.set_occupied(nx / 2, j, k, true);
       const Lattice lat(env, spec_for(1.0, 0.0, nz));
       JumpPointSearch jps(lat);  // reused across this map's queries
       std::uniform_int_distribution<std::uint32_t> pick(0, std::uint32_t(n - 1));
@@ -189,7 +193,7 @@ TEST(Jps, MatchesIndependentDijkstraOnRandomMaps) {
   }
   EXPECT_EQ(queries, 675);
   EXPECT_GT(found, 400);  // not vacuous either way
-  EXPECT_GT(no_path, 5);
+  EXPECT_GT(no_path, 50);
 }
 
 // Through plan(): planner "jps" gives astar's length; objectives other than distance, privacy
@@ -206,7 +210,7 @@ TEST(Jps, PlannerMatchesAstarAndRefusesNonGeometricRequests) {
   req.vehicle.z_min_m = 10;
   req.vehicle.z_max_m = 10 + 2.0 * (nz - 1);
   int compared = 0;
-  for (std::uint32_t s = 3; s < lat.size() && compared < 20; s += 97) {
+  for (std::uint32_t s = 3; s < lat.size() && compared < 20; s += 37) {
     const std::uint32_t g = (s * 7919u) % lat.size();
     if (!lat.free(s) || !lat.free(g)) continue;
     req.start = lat.position(s);
