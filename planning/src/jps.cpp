@@ -167,6 +167,8 @@ void JumpPointSearch::push(std::uint32_t v, const MoveCounts& g, int d, const Or
   const std::uint32_t parent = record(from);  // records only: sv stays valid
   sv.rec = std::uint32_t(records_.size());
   records_.push_back({v, parent, std::uint8_t(d)});
+  // f of the expanded jump point is the least f of any open path, so g = that f is optimal.
+  if (x == gx_ && y == gy_ && z == gz_ && ng == f_min_) done_ = true;
   heap_.push_back({octile_f(g, gx_ - x, gy_ - y, gz_ - z), ng, v});
   std::push_heap(heap_.begin(), heap_.end(), Later{});
   ++pushed_;
@@ -193,11 +195,12 @@ void JumpPointSearch::jump(int x, int y, int z, int d, MoveCounts g, const Origi
       push(v, g, d, from, x, y, z);
       return;
     }
-    if (sub & mask) {
+    if ((sub & mask) && !done_) {
       const Origin here{v, &from, std::uint8_t(d), kNone};
-      for (std::uint32_t s = sub & mask; s; s &= s - 1) jump(x, y, z, std::countr_zero(s), g, here);
+      for (std::uint32_t s = sub & mask; s && !done_; s &= s - 1)
+        jump(x, y, z, std::countr_zero(s), g, here);
     }
-    if (!((mask >> d) & 1u)) return;
+    if (done_ || !((mask >> d) & 1u)) return;
   }
 }
 
@@ -221,6 +224,7 @@ GridPath JumpPointSearch::run(std::uint32_t s, std::uint32_t goal, std::size_t m
   records_.clear();
   heap_.clear();
   scanned_ = pushed_ = 0;
+  done_ = false;
   if (s >= lat_.size() || goal >= lat_.size() || !lat_.free(s) || !lat_.free(goal)) return out;
   const auto gc = lat_.coords(goal);
   gx_ = gc.x(), gy_ = gc.y(), gz_ = gc.z();
@@ -249,10 +253,16 @@ GridPath JumpPointSearch::run(std::uint32_t s, std::uint32_t goal, std::size_t m
     // Copies: the table may grow (and move su) while the jumps push.
     const MoveCounts gu = su.g;
     const Origin here{top.v, nullptr, 0, su.rec};
+    f_min_ = top.f;
     f_bound_ = top.f + slack_;
     const auto uc = lat_.coords(top.v);
-    for (std::uint32_t m = successors(uc.x(), uc.y(), uc.z(), su.dirs, top.v == s); m; m &= m - 1)
+    for (std::uint32_t m = successors(uc.x(), uc.y(), uc.z(), su.dirs, top.v == s); m && !done_;
+         m &= m - 1)
       jump(uc.x(), uc.y(), uc.z(), std::countr_zero(m), gu, here);
+    if (done_) {
+      out.found = true;
+      break;
+    }
   }
   out.generated = scanned_;
   if (!out.found) return out;

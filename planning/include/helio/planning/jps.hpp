@@ -42,7 +42,8 @@ std::uint32_t jps_successors(const JpsRules& r, int d, std::uint32_t allowed);
 /// f of the expanded jump point plus `f_slack_cells` (that node becomes a jump point, so its
 /// continuation is only scanned once the queue reaches its f), and a node found by a sub-jump
 /// is pushed directly (its turning point kept as a path record only) instead of making the
-/// turning point a jump point.
+/// turning point a jump point. The search ends as soon as a jump reaches the goal with g equal
+/// to f of the jump point being expanded (no path can be shorter: f never decreases).
 class JumpPointSearch {
  public:
   explicit JumpPointSearch(const Lattice& lattice, double f_slack_cells = 0.0);
@@ -100,7 +101,8 @@ class JumpPointSearch {
   std::vector<Entry> heap_;
   std::size_t filled_ = 0;
   int gx_ = 0, gy_ = 0, gz_ = 0;
-  double f_bound_ = 0;
+  double f_bound_ = 0, f_min_ = 0;
+  bool done_ = false;  // the goal was pushed with g = f of the expanded jump point: optimal
   std::size_t scanned_ = 0, pushed_ = 0;
 };
 
