@@ -14,7 +14,7 @@
 // Prints mean search ms, mean per-query ms (the whole plan() call: endpoint checks, search,
 // path evaluation), map bytes per cell (environment + lattice) and peak RSS.
 // Usage: bench_bigmap [--queries N] [--nx X --ny Y --nz Z] [--kind city|cave|both]
-//   [--runs all|core] (core: runs 1, 3 and 6 only, the A*, binary-heap and JPS rows)
+//   [--runs all|core] (core: runs 1, 6 and 3 only, interleaved query by query)
 //   [--jps-slack CELLS] (the bare JPS run's f slack, default 0 as planner jps)
 // Results: docs/performance.md, "Big voxel maps (bench/bench_bigmap.cpp)".
 #include "app/big_map_gen.hpp"
@@ -186,6 +186,45 @@ Stats run_jps(const Lattice& lat, const std::vector<std::pair<std::uint32_t, std
   return st;
 }
 
+/// Runs 1, 6 and 3 query by query (astar with a reused workspace, jps via plan(), jps bare,
+/// binary-heap A*), so that the load of a shared machine weighs on every row alike.
+void run_interleaved(const shadow::Environment& env, const Lattice& lat,
+                     const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
+                     int& failures) {
+  Stats astar, jps_plan, jps_bare, heap;
+  PlanWorkspace ws;
+  JumpPointSearch jps(lat);
+  ShortestPathSearch sp(lat);
+  PlanRequest ra = base_request(env, "astar"), rj = base_request(env, "jps");
+  for (const auto& [s, g] : pairs) {
+    ra.start = rj.start = lat.position(s);
+    ra.goal = rj.goal = lat.position(g);
+    auto t0 = std::chrono::steady_clock::now();
+    const PlanResult a = plan(env, lat, ra, ws);
+    astar.add(a.planning_time_ms, ms_since(t0), a.nodes_expanded);
+    t0 = std::chrono::steady_clock::now();
+    const PlanResult j = plan(env, lat, rj);
+    jps_plan.add(j.planning_time_ms, ms_since(t0), j.nodes_expanded);
+    t0 = std::chrono::steady_clock::now();
+    const GridPath jb = jps.run(s, g);
+    const double jb_ms = ms_since(t0);
+    jps_bare.add(jb_ms, jb_ms, jb.expanded, jb.generated);
+    t0 = std::chrono::steady_clock::now();
+    const GridPath h = sp.run(s, g, QueueKind::BinaryHeap, SIZE_MAX, 1.0, false);
+    const double h_ms = ms_since(t0);
+    heap.add(h_ms, h_ms, h.expanded);
+    const double len = a.metrics.path_length_m, tol = 1e-6 * std::max(1.0, len);
+    if (a.status != PlanStatus::Found || j.status != PlanStatus::Found || !jb.found || !h.found ||
+        std::abs(j.metrics.path_length_m - len) > tol || std::abs(jb.cost_m - len) > tol ||
+        std::abs(h.cost_m - len) > tol)
+      ++failures;
+  }
+  astar.print("astar, reused PlanWorkspace, eager");
+  jps_plan.print("jps via plan(), eager");
+  jps_bare.print("jps, bare search (JumpPointSearch reused)");
+  heap.print("plain A*: binary heap, no pruning, reused");
+}
+
 /// What every query cost before: the search's four dense arrays allocated and zeroed.
 double before_overhead_ms(std::size_t nodes, int reps) {
   double total = 0;
@@ -224,6 +263,13 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq, bool all_ru
   const auto pairs = solvable_pairs(lat, nq, 7);
   std::vector<double> lengths;
   int fail = 0;
+  if (!all_runs) {
+    run_interleaved(*env, lat, pairs, fail);
+    std::printf("  answers differing between runs or not found: %d\n", fail);
+    std::printf("  peak RSS (map generation and the flood for the queries included): %.0f MiB\n",
+                peak_rss_mib());
+    return;
+  }
   PlanWorkspace ws;
   run_plan(*env, lat, pairs, &ws, lengths, fail).print("astar, reused PlanWorkspace, eager");
   std::printf("    search state resident after the batch: %.1f MiB\n",
