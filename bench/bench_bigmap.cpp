@@ -190,10 +190,10 @@ Stats run_jps(const Lattice& lat, const std::vector<std::pair<std::uint32_t, std
 /// binary-heap A*), so that the load of a shared machine weighs on every row alike.
 void run_interleaved(const shadow::Environment& env, const Lattice& lat,
                      const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs,
-                     int& failures) {
+                     int& failures, double slack) {
   Stats astar, jps_plan, jps_bare, heap;
   PlanWorkspace ws;
-  JumpPointSearch jps(lat);
+  JumpPointSearch jps(lat, slack);
   ShortestPathSearch sp(lat);
   PlanRequest ra = base_request(env, "astar"), rj = base_request(env, "jps");
   for (const auto& [s, g] : pairs) {
@@ -264,7 +264,7 @@ void run_kind(test::BigMapKind kind, int nx, int ny, int nz, int nq, bool all_ru
   std::vector<double> lengths;
   int fail = 0;
   if (!all_runs) {
-    run_interleaved(*env, lat, pairs, fail);
+    run_interleaved(*env, lat, pairs, fail, slack);
     std::printf("  answers differing between runs or not found: %d\n", fail);
     std::printf("  peak RSS (map generation and the flood for the queries included): %.0f MiB\n",
                 peak_rss_mib());
