@@ -258,7 +258,7 @@ const std::vector<PlannerInfo>& planner_registry() {
        false,
        false,
        "shortest lattice path by Jump Point Search (Harabor & Grastien 2011, in 3D), distance "
-       "objective only; the same lengths as astar, far fewer expansions on big voxel maps",
+       "objective only; the same lengths as astar, faster on open maps, slower in caves",
        run_jps},
       {"rrt",
        {O::Length},
