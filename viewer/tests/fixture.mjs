@@ -1,0 +1,108 @@
+// The browser tests' world, made by the real `helio` program: the Berlin-Kreuzberg tile
+// imported at 4 m, its shadow atlas for 2026-06-21 (04:00 to 22:00 CEST, 30 min slots, 2 m
+// cells), and a closed-loop `helio simulate` run of the berlin_dynamic scenario on that bundle.
+// `node fixture.mjs setup` makes them once (ctest's fixture step, about 20 s); every test then
+// starts its own `helio serve --http 127.0.0.1:0` on them.
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+export const SOURCE_DIR = path.resolve(here, '../..');
+export const ASSETS = path.join(SOURCE_DIR, 'assets');
+
+function need(name) {
+  const v = process.env[name];
+  if (!v) throw new Error(`${name} is not set (viewer/CMakeLists.txt sets it for the ctest tests)`);
+  return v;
+}
+
+export const env = {
+  helio: () => need('HELIO_CLI'),
+  work: () => need('HELIO_VIEWER_WORK'),
+  dist: () => process.env.HELIO_VIEWER_DIST || null,
+  shots: () => process.env.HELIO_SCREENSHOT_DIR || path.join(need('HELIO_VIEWER_WORK'), '..', 'screenshots'),
+};
+
+export const DAY = '2026-06-21';
+
+export function fixturePaths(work = env.work()) {
+  return {
+    work,
+    bundle: path.join(work, 'berlin'),
+    atlas: path.join(work, 'berlin.atlas'),
+    scenario: path.join(work, 'berlin_dynamic.json'),
+    sim: path.join(work, 'sim'),
+  };
+}
+
+function run(cmd, args, opts = {}) {
+  const t = Date.now();
+  execFileSync(cmd, args, { stdio: ['ignore', 'ignore', 'inherit'], ...opts });
+  console.log(`fixture: ${path.basename(cmd)} ${args[0]}: ${((Date.now() - t) / 1000).toFixed(1)} s`);
+}
+
+// The dynamic scenario of assets/scenarios/berlin_dynamic.json with the fixture's bundle as its
+// city (its own "../../out/berlin" would depend on what the demo left in out/).
+export function writeSimScenario(file, bundle) {
+  const sc = JSON.parse(fs.readFileSync(path.join(ASSETS, 'scenarios', 'berlin_dynamic.json'), 'utf8'));
+  sc.city = { bundle, shadow_mode: 'exact' };
+  fs.writeFileSync(file, JSON.stringify(sc, null, 2));
+}
+
+export function setup(work = env.work(), helio = env.helio()) {
+  const p = fixturePaths(work);
+  const stamp = path.join(work, 'fixture.done');
+  if (fs.existsSync(stamp)) return p;
+  fs.rmSync(work, { recursive: true, force: true });
+  fs.mkdirSync(work, { recursive: true });
+  run(helio, ['import', path.join(ASSETS, 'cities/berlin/kreuzberg_3910_5817.gml'), '--resolution', '4', '--out', p.bundle]);
+  run(helio, ['atlas', p.bundle, '--start', `${DAY}T04:00+02:00`, '--end', `${DAY}T22:00+02:00`,
+    '--step', '30m', '--resolution', '2', '--out', p.atlas]);
+  writeSimScenario(p.scenario, p.bundle);
+  run(helio, ['simulate', p.scenario, '--out', p.sim]);
+  fs.writeFileSync(stamp, new Date().toISOString() + '\n');
+  return p;
+}
+
+// `helio serve ... --http 127.0.0.1:0`: resolves once it has printed the port it listens on.
+export function startServe(target, extra = [], helio = env.helio()) {
+  const args = ['serve', target, '--http', '127.0.0.1:0', ...extra];
+  if (env.dist()) args.push('--viewer', env.dist());
+  const proc = spawn(helio, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  let out = '', err = '';
+  proc.stderr.on('data', (d) => { err += d; });
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => { proc.kill('SIGKILL'); reject(new Error(`helio serve printed no port in 60 s:\n${out}\n${err}`)); }, 60000);
+    proc.on('exit', (code) => { clearTimeout(timer); reject(new Error(`helio serve exited (${code}):\n${out}\n${err}`)); });
+    proc.stdout.on('data', (d) => {
+      out += d;
+      const m = /https?:\/\/127\.0\.0\.1:(\d+)|http\s+127\.0\.0\.1:(\d+)/.exec(out);
+      if (!m) return;
+      clearTimeout(timer);
+      proc.removeAllListeners('exit');
+      const port = Number(m[1] || m[2]);
+      resolve({
+        proc, port, url: `http://127.0.0.1:${port}/`, stderr: () => err,
+        stop: () => new Promise((res) => {
+          if (proc.exitCode !== null) return res(proc.exitCode);
+          proc.on('exit', (code) => res(code));
+          proc.kill('SIGTERM');
+        }),
+      });
+    });
+  });
+}
+
+export function screenshotPath(name) {
+  const dir = env.shots();
+  fs.mkdirSync(dir, { recursive: true });
+  return path.join(dir, `${name}.png`);
+}
+
+if (process.argv[1] === fileURLToPath(import.meta.url) && process.argv[2] === 'setup') {
+  const t = Date.now();
+  setup();
+  console.log(`fixture: ready in ${((Date.now() - t) / 1000).toFixed(1)} s`);
+}
