@@ -26,6 +26,8 @@ add_subdirectory(planning)
 add_subdirectory(avoidance)
 add_subdirectory(server)
 add_subdirectory(app)
+# The web viewer's page and its browser tests (docs/viewer.md).
+add_subdirectory(viewer)
 
 include(cmake/HelioInstall.cmake)
 

@@ -27,8 +27,23 @@ for p in "${packages[@]}"; do
   fi
 done
 
+# The viewer's npm packages (three.js, playwright-core), defined here, run at the end.
+viewer_npm_ci() {
+  local viewer
+  viewer="$(cd "$(dirname "$0")/.." && pwd)/viewer"
+  # npm ci from the pinned package-lock.json, at set-up time: the npm registry is reachable here
+  # (and in CI), the cmake build is not to fetch anything. Only when node_modules is missing or
+  # older than the lock file. No browser download: the tests drive Debian's chromium.
+  if [ ! -f "$viewer/node_modules/.package-lock.json" ] ||
+     [ "$viewer/package-lock.json" -nt "$viewer/node_modules/.package-lock.json" ]; then
+    echo "install-deps: npm ci in $viewer"
+    (cd "$viewer" && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund)
+  fi
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
+  viewer_npm_ci
   exit 0
 fi
 
@@ -40,3 +55,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 apt-get update -qq
 apt-get install -y -qq --no-install-recommends "${missing[@]}"
+viewer_npm_ci

@@ -87,7 +87,9 @@ function sceneText(info) {
   if (!b) return 'no bundle';
   const base = `${b.kind ?? 'bundle'} ${b.bundle_id}, ${b.crs}, lat ${b.origin.lat_deg.toFixed(4)} lon ${b.origin.lon_deg.toFixed(4)}`;
   if (tileLoader) return `${base}; tiles ${tileLoader.loadedCount} of ${tileLoader.tiles.length} loaded`;
-  return `${base}; ${view.buildings.children[0]?.children.length ?? 0} buildings`;
+  let n = 0;
+  view.buildings.traverse((o) => { n += o.isMesh ? 1 : 0; });
+  return `${base}; ${n} building meshes`;
 }
 
 // The grid of the ground layers: the whole scene for a bundle; for a city, the window of at
@@ -171,7 +173,7 @@ async function sunHours() {
   $('sunhours-legend').hidden = false;
   $('sunhours-max').textContent = `${max.toFixed(2)} h`;
   $('sunhours-info').textContent = `${day} at ${z} m: ${slots.length} slots of ${(stepH * 60).toFixed(0)} min, cells of ${grid.cell} m`;
-  hook.sunHours = { visible: true, day, height: z, slots: slots.length, stepH, maxHours: max, grid, hours: Array.from(hours), occupied: Array.from(occ) };
+  hook.sunHours = { visible: true, day, height: z, slots: slots.length, slotTimes: slots.map(slotIso), stepH, maxHours: max, grid, hours: Array.from(hours), occupied: Array.from(occ) };
 }
 
 function hideSunHours() {

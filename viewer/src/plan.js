@@ -32,7 +32,28 @@ export function batteryColor(b, min, cap) {
   return new THREE.Color(...p.map((c, i) => (c + f * (q[i] - c)) / 255));
 }
 
-const dot = (color, size) => new THREE.PointsMaterial({ color, size, sizeAttenuation: false, depthTest: false });
+// Overlays are in three.js's transparent pass, drawn after the ground layer in renderOrder and
+// over everything (no depth test).
+const dot = (color, size) => new THREE.PointsMaterial({ color, size, sizeAttenuation: false, depthTest: false, transparent: true });
+
+// A flat ribbon of half-width w along the path (horizontal offsets), per-vertex colours.
+function ribbon(pts, colors, w) {
+  const pos = [], col = [];
+  for (let i = 0; i + 1 < pts.length; i++) {
+    const a = pts[i], b = pts[i + 1];
+    const d = new THREE.Vector2(b.x - a.x, b.y - a.y);
+    const n = d.lengthSq() > 1e-12 ? new THREE.Vector2(-d.y, d.x).normalize().multiplyScalar(w) : new THREE.Vector2(w, 0);
+    const q = [[a, -1, i], [a, 1, i], [b, 1, i + 1], [a, -1, i], [b, 1, i + 1], [b, -1, i + 1]];
+    for (const [p, sgn, k] of q) {
+      pos.push(p.x + sgn * n.x, p.y + sgn * n.y, p.z);
+      col.push(...colors.slice(3 * k, 3 * k + 3));
+    }
+  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+  g.setAttribute('color', new THREE.Float32BufferAttribute(col, 3));
+  return g;
+}
 
 export class PlanLayer {
   constructor(view) {
@@ -58,7 +79,7 @@ export class PlanLayer {
       if (!p) return;
       const g = new THREE.BufferGeometry().setFromPoints([this.view.toView(p)]);
       const pts = new THREE.Points(g, dot(color, 14));
-      pts.renderOrder = 4;
+      pts.renderOrder = 5;
       this.endpoints.add(pts);
     };
     add(start, 0x00c853);
@@ -66,8 +87,8 @@ export class PlanLayer {
     this.view.requestRender();
   }
 
-  // Draws a plan result's path: a line with per-vertex battery colours, and a dot at the middle
-  // of every leg, yellow when it starts sunlit, violet when shaded.
+  // Draws a plan result's path: a 5 m wide band with per-vertex battery colours, and a dot at
+  // the middle of every leg, yellow when it starts sunlit, violet when shaded.
   showPath(result, vehicle) {
     this.clear(this.group);
     const path = result.path || [];
@@ -75,19 +96,18 @@ export class PlanLayer {
     const pts = path.map((v) => this.view.toView(v.position));
     const colors = [];
     for (const v of path) colors.push(...batteryColor(v.battery_j, vehicle.battery_min_j, vehicle.battery_capacity_j).toArray());
-    const g = new THREE.BufferGeometry().setFromPoints(pts);
-    g.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
-    const line = new THREE.Line(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false }));
-    line.renderOrder = 3;
-    this.group.add(line);
+    const band = new THREE.Mesh(ribbon(pts, colors, 2.5),
+      new THREE.MeshBasicMaterial({ vertexColors: true, side: THREE.DoubleSide, depthTest: false, transparent: true }));
+    band.renderOrder = 3;
+    this.group.add(band);
     const lit = [], dark = [];
     for (let i = 0; i + 1 < path.length; i++) {
       (path[i].sunlit ? lit : dark).push(pts[i].clone().lerp(pts[i + 1], 0.5));
     }
     for (const [list, color] of [[lit, 0xffd21f], [dark, 0x3b2d7a]]) {
       if (!list.length) continue;
-      const p = new THREE.Points(new THREE.BufferGeometry().setFromPoints(list), dot(color, 5));
-      p.renderOrder = 3;
+      const p = new THREE.Points(new THREE.BufferGeometry().setFromPoints(list), dot(color, 4));
+      p.renderOrder = 4;
       this.group.add(p);
     }
     this.view.requestRender();

@@ -48,7 +48,7 @@ export class ReplayLayer {
   build() {
     const v = this.view, d = this.data;
     if (d.global_path?.length > 1) {
-      this.line(d.global_path.map((p) => v.toView(p)), new THREE.LineDashedMaterial({ color: 0x1f4e9c, dashSize: 4, gapSize: 3, depthTest: false }))
+      this.line(d.global_path.map((p) => v.toView(p)), new THREE.LineDashedMaterial({ color: 0x1f4e9c, dashSize: 4, gapSize: 3, depthTest: false, transparent: true }))
         .computeLineDistances();
     }
     // The trail: every step, coloured by its mode, drawn up to the current step.
@@ -57,14 +57,14 @@ export class ReplayLayer {
     for (const s of d.steps) colors.push(...new THREE.Color(modeColor(s.mode)).toArray());
     const g = new THREE.BufferGeometry().setFromPoints(pts);
     g.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
-    this.trail = new THREE.Line(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false }));
+    this.trail = new THREE.Line(g, new THREE.LineBasicMaterial({ vertexColors: true, depthTest: false, transparent: true }));
     this.trail.renderOrder = 5;
     this.group.add(this.trail);
 
     // The vehicle: a cone along its heading (degrees from north, eastward), 6 m long.
     const cone = new THREE.ConeGeometry(2, 6, 12);
     cone.rotateZ(-Math.PI / 2);  // apex along +x (east) before the heading turn
-    this.vehicle = new THREE.Mesh(cone, new THREE.MeshBasicMaterial({ color: 0x111111, depthTest: false }));
+    this.vehicle = new THREE.Mesh(cone, new THREE.MeshBasicMaterial({ color: 0x111111, depthTest: false, transparent: true }));
     this.vehicle.renderOrder = 6;
     this.group.add(this.vehicle);
 
@@ -77,7 +77,7 @@ export class ReplayLayer {
     });
 
     this.detections = new THREE.Points(new THREE.BufferGeometry(),
-      new THREE.PointsMaterial({ color: 0x00bcd4, size: 3, sizeAttenuation: false, depthTest: false }));
+      new THREE.PointsMaterial({ color: 0x00bcd4, size: 3, sizeAttenuation: false, depthTest: false, transparent: true }));
     this.detections.renderOrder = 6;
     this.group.add(this.detections);
 
@@ -85,7 +85,7 @@ export class ReplayLayer {
       const i = lastAtOrBefore(d.steps, s.t_s, (st) => st.t_s);
       const p = v.toView(d.steps[i]?.position ?? [0, 0, 0]);
       const ring = new THREE.Mesh(new THREE.RingGeometry(3, 4.5, 24),
-        new THREE.MeshBasicMaterial({ color: modeColor(s.to), side: THREE.DoubleSide, depthTest: false }));
+        new THREE.MeshBasicMaterial({ color: modeColor(s.to), side: THREE.DoubleSide, depthTest: false, transparent: true }));
       ring.position.copy(p);
       ring.renderOrder = 6;
       ring.visible = false;

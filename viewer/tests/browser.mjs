@@ -34,3 +34,25 @@ export async function openViewer(browser, url, { width = 1200, height = 700, tim
     null, { timeout: 60000 });
   return { context, page, errors };
 }
+
+// The fixture's server (with the simulation's replay) and a browser page of its viewer.
+export async function startViewer(startServe, target, serveArgs, { query = '', ...opts } = {}) {
+  const serve = await startServe(target, serveArgs);
+  const browser = await launch();
+  try {
+    const v = await openViewer(browser, `${serve.url}${query}`, opts);
+    return { serve, browser, ...v, close: async () => { await browser.close(); return serve.stop(); } };
+  } catch (e) {
+    await browser.close();
+    await serve.stop();
+    throw new Error(`${e.message}\nhelio serve stderr:\n${serve.stderr()}`);
+  }
+}
+
+// Sets the range input `id` to `value` by the keyboard, as a user does: Home, then arrow keys.
+export async function slideTo(page, id, value) {
+  const s = page.locator(`#${id}`);
+  await s.focus();
+  await page.keyboard.press('Home');
+  for (let k = 0; k < value; k++) await page.keyboard.press('ArrowRight');
+}
