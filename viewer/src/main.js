@@ -162,10 +162,11 @@ async function sunHours() {
   const grid = shadowGrid(), pts = gridPoints(grid, view.offset, z);
   const occ = await occupiedAt(grid, z);
   const hours = new Float64Array(pts.length);
-  for (const [n, k] of slots.entries()) {
+  // Three slots in flight at a time: the server answers one while the page reads another.
+  for (let n = 0; n < slots.length; n += 3) {
     $('sunhours-info').textContent = `slot ${n + 1} of ${slots.length}...`;
-    const lit = await batch(rpc, 'sunlit', pts, { time: slotIso(k) }, hook.info.limits);
-    for (let i = 0; i < lit.length; i++) hours[i] += lit[i] * stepH;
+    const lits = await Promise.all(slots.slice(n, n + 3).map((k) => batch(rpc, 'sunlit', pts, { time: slotIso(k) }, hook.info.limits)));
+    for (const lit of lits) for (let i = 0; i < lit.length; i++) hours[i] += lit[i] * stepH;
   }
   let max = 0;
   for (let i = 0; i < hours.length; i++) if (!occ[i]) max = Math.max(max, hours[i]);

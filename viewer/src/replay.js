@@ -61,15 +61,16 @@ export class ReplayLayer {
     this.trail.renderOrder = 5;
     this.group.add(this.trail);
 
-    // The vehicle: a cone along its heading (degrees from north, eastward), 6 m long.
-    const cone = new THREE.ConeGeometry(2, 6, 12);
+    // The vehicle: a cone along its heading (degrees from north, eastward), 12 m long.
+    const cone = new THREE.ConeGeometry(4, 12, 12);
     cone.rotateZ(-Math.PI / 2);  // apex along +x (east) before the heading turn
     this.vehicle = new THREE.Mesh(cone, new THREE.MeshBasicMaterial({ color: 0x111111, depthTest: false, transparent: true }));
     this.vehicle.renderOrder = 6;
     this.group.add(this.vehicle);
 
     this.obstacles = (d.obstacles || []).map((o) => {
-      const geom = o.size ? new THREE.BoxGeometry(...o.size) : new THREE.SphereGeometry(o.radius_m ?? 1, 16, 12);
+      const size = o.size_m ?? o.size;
+      const geom = size ? new THREE.BoxGeometry(...size) : new THREE.SphereGeometry(o.radius_m ?? 1, 16, 12);
       const m = new THREE.Mesh(geom, new THREE.MeshBasicMaterial({ color: 0x9b59b6, transparent: true, opacity: 0.85, depthTest: false }));
       m.renderOrder = 6;
       this.group.add(m);

@@ -43,9 +43,9 @@ test('the replay plays to its end and shows the mode switches of the log', async
   await page.evaluate(() => window.helio.topDown());
   assert.equal(await page.evaluate(() => window.helio.replay.loaded), true);
   assert.deepEqual(await page.evaluate(() => window.helio.replay.switchesShown), []);
-  await page.selectOption('#replay-speed', '64');
+  await page.selectOption('#replay-speed', '16');
   await page.click('#replay-play');
-  // Pause half way: the clock stops, the first switches are shown, the later ones not yet.
+  // Pause half way (at 16x: a slow software-rendered frame moves the clock by a few seconds): the clock stops, the first switches are shown, the later ones not yet.
   const mid = csv.out[Math.floor(csv.out.length / 2)][0];
   await page.waitForFunction((t) => window.helio.replay.t >= t, mid, { timeout: 60000 });
   await page.click('#replay-pause');
@@ -57,6 +57,7 @@ test('the replay plays to its end and shows the mode switches of the log', async
   assert.ok(shownMid < csv.out.length);
   await page.screenshot({ path: screenshotPath('replay_paused') });
 
+  await page.selectOption('#replay-speed', '64');
   await page.click('#replay-play');
   await page.waitForFunction(() => window.helio.replay.ended, null, { timeout: 90000 });
   const r = await page.evaluate(() => ({ t: window.helio.replay.t, shown: window.helio.replay.switchesShown, playing: window.helio.replay.playing }));
