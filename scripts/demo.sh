@@ -49,3 +49,16 @@ echo "== fly the Berlin scenario in closed loop (hybrid, reactive, global) throu
 
 echo "== outputs in $out"
 ls -l "$out"
+
+# ---- The web viewer (docs/viewer.md) ----------------------------------------------------------
+echo "== the web viewer: screenshots of its states into $out/viewer"
+# The demo's own Berlin bundle and atlas and the hybrid run's replay, served by
+# `helio serve --http 127.0.0.1:0` and driven in Debian's chromium by playwright-core.
+replay="$out/simulate/hybrid"
+[ -f "$replay/replay.json" ] || replay="$out/simulate"
+node "$root/viewer/tests/screenshots.mjs" --helio "$helio" --bundle "$out/berlin" \
+  --atlas "$out/berlin-2026-06-21.atlas" --replay "$replay" \
+  --viewer "${BUILD_DIR:-$root/build}/viewer/dist" --out "$out/viewer" --query "?date=2026-06-21"
+echo "== open the viewer: run"
+echo "   $helio serve $out/berlin --atlas $out/berlin-2026-06-21.atlas --replay $replay --http 127.0.0.1:8080"
+echo "   and open http://127.0.0.1:8080/?date=2026-06-21 in a browser (docs/viewer.md)"

@@ -39,10 +39,11 @@ function fail(where, e) {
   console.error(hook.error);
 }
 
-// The atlas's slot times (POSIX ms) from `info`; without an atlas, every 15 min of the day in
-// ?date= (or today), local time.
+// The atlas's slot times (POSIX ms) from `info` (a list of slots, or start, end and step);
+// when `info` has none, every 15 min of the day ?date= (default today), local time.
 function slotTimes(info) {
-  const a = info.bundle?.atlas;
+  const b = info.bundle ?? {};
+  const a = [b.atlas_slots, b.atlas_range, b.atlas].find((x) => x && typeof x === 'object');
   if (a && typeof a === 'object') {
     if (Array.isArray(a.slots) && a.slots.length) return a.slots.map((s) => (typeof s === 'number' ? s * 1000 : Date.parse(s.time_utc ?? s)));
     const start = Date.parse(a.start_utc ?? a.start), end = Date.parse(a.end_utc ?? a.end), step = (a.step_s ?? 900) * 1000;
@@ -146,7 +147,7 @@ async function shadowOnce(k, z) {
   const grid = shadowGrid();
   const occ = await occupiedAt(grid, z);
   const lit = await batch(rpc, 'sunlit', gridPoints(grid, view.offset, z), { time: iso }, hook.info.limits);
-  ground.show(grid, z - view.offset[2], shadowColor(lit, occ));
+  ground.show(grid, z, shadowColor(lit, occ));
   let shaded = 0;
   for (let i = 0; i < lit.length; i++) shaded += !lit[i] && !occ[i];
   Object.assign(hook.shadow, { time: iso, height: z, shaded, cells: lit.length, grid, sun, updates: hook.shadow.updates + 1 });
@@ -170,7 +171,7 @@ async function sunHours() {
   }
   let max = 0;
   for (let i = 0; i < hours.length; i++) if (!occ[i]) max = Math.max(max, hours[i]);
-  ground.show(grid, z - view.offset[2], sunHoursColor(hours, occ, max));
+  ground.show(grid, z, sunHoursColor(hours, occ, max));
   $('sunhours-legend').hidden = false;
   $('sunhours-max').textContent = `${max.toFixed(2)} h`;
   $('sunhours-info').textContent = `${day} at ${z} m: ${slots.length} slots of ${(stepH * 60).toFixed(0)} min, cells of ${grid.cell} m`;
@@ -238,7 +239,8 @@ function setupClicks() {
 }
 
 function pickEndpoint(e) {
-  const z = Number($('plan-z').value);
+  // Heights in the panel are above the scene's base (a city: reference_offset's height).
+  const z = Number($('plan-z').value) + view.offset[2];
   const p = view.pointAtHeight(e.clientX, e.clientY, z);
   if (!p) return;
   // Decimetres: the request reads as typed, and the same numbers go into a scenario file.
@@ -255,7 +257,8 @@ async function runPlan() {
   if (!plan.start || !plan.goal) { $('plan-summary').textContent = 'pick a start and a goal first'; return; }
   const p = planParams({
     planner: $('planner').value, departure: $('departure').value,
-    zMin: Number($('plan-z').value), zMax: Math.max(Number($('plan-z').value), Number($('plan-zmax').value)),
+    zMin: Number($('plan-z').value) + view.offset[2],
+    zMax: Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2],
     resolution: Number($('plan-res').value), start: plan.start, goal: plan.goal,
   });
   $('plan-summary').textContent = 'planning...';

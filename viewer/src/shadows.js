@@ -19,8 +19,10 @@ export function makeGrid(box, maxCells) {
   return { xmin, ymin, nx, ny, cell };
 }
 
-// Cell centres in server coordinates at height z (server), row by row from the south-west.
-export function gridPoints(grid, offset, z) {
+// Cell centres in server coordinates at view height z (server height offset[2] + z), row by
+// row from the south-west.
+export function gridPoints(grid, offset, zView) {
+  const z = offset[2] + zView;
   const pts = new Array(grid.nx * grid.ny);
   for (let j = 0; j < grid.ny; j++) {
     for (let i = 0; i < grid.nx; i++) {

@@ -1,7 +1,7 @@
 // The browser tests' world, made by the real `helio` program: the Berlin-Kreuzberg tile
 // imported at 4 m, its shadow atlas for 2026-06-21 (04:00 to 22:00 CEST, 30 min slots, 2 m
 // cells), and a closed-loop `helio simulate` run of the berlin_dynamic scenario on that bundle.
-// `node fixture.mjs setup` makes them once (ctest's fixture step, about 20 s); every test then
+// `node fixture.mjs setup` makes them (ctest's fixture step, about 10 to 20 s); every test then
 // starts its own `helio serve --http 127.0.0.1:0` on them.
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
@@ -28,6 +28,13 @@ export const env = {
 export const DAY = '2026-06-21';
 
 export function fixturePaths(work = env.work()) {
+  if (!fs.existsSync(path.join(work, 'fixture.done'))) {
+    throw new Error(`${work}: no fixture; the ctest fixture step makes it (ctest -L browser, or node viewer/tests/fixture.mjs setup)`);
+  }
+  return paths(work);
+}
+
+function paths(work) {
   return {
     work,
     bundle: path.join(work, 'berlin'),
@@ -51,10 +58,10 @@ export function writeSimScenario(file, bundle) {
   fs.writeFileSync(file, JSON.stringify(sc, null, 2));
 }
 
+// Makes the fixture anew (the previous one, made by another helio, may not match this one).
 export function setup(work = env.work(), helio = env.helio()) {
-  const p = fixturePaths(work);
+  const p = paths(work);
   const stamp = path.join(work, 'fixture.done');
-  if (fs.existsSync(stamp)) return p;
   fs.rmSync(work, { recursive: true, force: true });
   fs.mkdirSync(work, { recursive: true });
   run(helio, ['import', path.join(ASSETS, 'cities/berlin/kreuzberg_3910_5817.gml'), '--resolution', '4', '--out', p.bundle]);
