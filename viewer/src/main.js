@@ -40,7 +40,7 @@ function fail(where, e) {
 }
 
 // The atlas's slot times (POSIX ms) from `info` (a list of slots, or start, end and step);
-// when `info` has none, every 15 min of the day ?date= (default today), local time.
+// when `info` has none, those of ?slots=, or every 15 min of the day ?date= (default today).
 function slotTimes(info) {
   const b = info.bundle ?? {};
   const a = [b.atlas_slots, b.atlas_range, b.atlas].find((x) => x && typeof x === 'object');
@@ -50,6 +50,17 @@ function slotTimes(info) {
     if (Number.isFinite(start) && Number.isFinite(end)) {
       const out = [];
       for (let t = start; t <= end + 1; t += step) out.push(t);
+      return out;
+    }
+  }
+  // ?slots=START/END/STEP_MIN, e.g. 2026-06-21T04:00+02:00/2026-06-21T22:00+02:00/30: the
+  // atlas's slots when the server does not say them.
+  const sl = (params.get('slots') || '').split('/');
+  if (sl.length === 3) {
+    const [start, end, step] = [parseIso(sl[0]), parseIso(sl[1]), Number(sl[2]) * 60000];
+    if (Number.isFinite(start) && Number.isFinite(end) && step > 0) {
+      const out = [];
+      for (let t = start; t <= end; t += step) out.push(t);
       return out;
     }
   }

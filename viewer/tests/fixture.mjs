@@ -26,6 +26,9 @@ export const env = {
 };
 
 export const DAY = '2026-06-21';
+// The atlas's slots (setup() below), given to the page in its URL: `info` does not list them.
+export const SLOTS = [`${DAY}T04:00+02:00`, `${DAY}T22:00+02:00`, 30];
+export const SLOTS_QUERY = `?slots=${encodeURIComponent(SLOTS.join('/'))}`;
 
 export function fixturePaths(work = env.work()) {
   if (!fs.existsSync(path.join(work, 'fixture.done'))) {
@@ -65,8 +68,8 @@ export function setup(work = env.work(), helio = env.helio()) {
   fs.rmSync(work, { recursive: true, force: true });
   fs.mkdirSync(work, { recursive: true });
   run(helio, ['import', path.join(ASSETS, 'cities/berlin/kreuzberg_3910_5817.gml'), '--resolution', '4', '--out', p.bundle]);
-  run(helio, ['atlas', p.bundle, '--start', `${DAY}T04:00+02:00`, '--end', `${DAY}T22:00+02:00`,
-    '--step', '30m', '--resolution', '2', '--out', p.atlas]);
+  run(helio, ['atlas', p.bundle, '--start', SLOTS[0], '--end', SLOTS[1],
+    '--step', `${SLOTS[2]}m`, '--resolution', '2', '--out', p.atlas]);
   writeSimScenario(p.scenario, p.bundle);
   run(helio, ['simulate', p.scenario, '--out', p.sim]);
   fs.writeFileSync(stamp, new Date().toISOString() + '\n');

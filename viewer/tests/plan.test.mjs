@@ -6,13 +6,13 @@ import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { env, fixturePaths, startServe, screenshotPath } from './fixture.mjs';
+import { env, fixturePaths, startServe, screenshotPath, SLOTS_QUERY } from './fixture.mjs';
 import { startViewer } from './browser.mjs';
 
 const fx = fixturePaths();
 let v;
 before(async () => {
-  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: '?date=2026-06-21' });
+  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: SLOTS_QUERY });
 });
 after(async () => { if (v) assert.equal(await v.close(), 0); });
 

@@ -5,13 +5,13 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { fixturePaths, startServe, screenshotPath } from './fixture.mjs';
+import { fixturePaths, startServe, screenshotPath, SLOTS_QUERY } from './fixture.mjs';
 import { startViewer } from './browser.mjs';
 
 const fx = fixturePaths();
 let v;
 before(async () => {
-  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: '?date=2026-06-21' });
+  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: SLOTS_QUERY });
 });
 after(async () => { if (v) assert.equal(await v.close(), 0); });
 

@@ -3,14 +3,14 @@
 // slider; the sun-hours layer equals the sum of the server's own sunlit answers over the day.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { fixturePaths, startServe, screenshotPath } from './fixture.mjs';
+import { fixturePaths, startServe, screenshotPath, SLOTS_QUERY } from './fixture.mjs';
 import { startViewer, slideTo } from './browser.mjs';
 import { decode, classify, shadeSides } from './pixels.mjs';
 
 const fx = fixturePaths();
 let v;
 before(async () => {
-  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: '?date=2026-06-21' });
+  v = await startViewer(startServe, fx.bundle, ['--atlas', fx.atlas, '--replay', fx.sim], { query: SLOTS_QUERY });
 });
 after(async () => { if (v) assert.equal(await v.close(), 0); });
 
