@@ -76,9 +76,16 @@ async function loadScene(info) {
     view.offset = list.reference_offset;
     tileLoader = new TileLoader(view, rpc, list);
     view.extendBox(tileLoader.viewBox());
+    if (tileLoader.tiles.length) view.focus = tileLoader.busiestBox(list.tile_size_m ?? 500).intersect(view.box);
     hook.tiles = () => tileLoader.state();
     tileLoader.onLoaded = () => { $('scene-info').textContent = sceneText(info); };
     view.onViewChange(() => tileLoader.update());
+    // The shadow window follows the view: redrawn once the camera has rested half a second.
+    let rest = null;
+    view.onViewChange(() => {
+      clearTimeout(rest);
+      rest = setTimeout(() => { if (hook.state === 'ready' && shadowGridKey() !== hook.gridCache?.key) updateShadows(); }, 500);
+    });
     view.topDown();
     // Tiles near the centre first; the shadow grid is the view's window (see shadowGrid).
     await new Promise((resolve) => {
@@ -106,14 +113,19 @@ function sceneText(info) {
 
 // The grid of the ground layers: the whole scene for a bundle; for a city, the window of at
 // most 1 km around the point the camera looks at, inside the city.
-function shadowGrid() {
+function gridNow() {
   let box = view.box.clone();
   if (tileLoader && view.controls) {
     const t = view.controls.target, c = new THREE.Vector3(t.x, -t.z, 0), h = 500;
     box = new THREE.Box3(c.clone().addScalar(-h), c.clone().addScalar(h)).intersect(view.box);
   }
   const g = makeGrid(box, MAX_CELLS);
-  const key = `${g.xmin},${g.ymin},${g.nx},${g.ny},${g.cell}`;
+  return { g, key: `${g.xmin},${g.ymin},${g.nx},${g.ny},${g.cell}` };
+}
+const shadowGridKey = () => gridNow().key;
+
+function shadowGrid() {
+  const { g, key } = gridNow();
   if (hook.gridCache?.key === key) return hook.gridCache.grid;
   hook.gridCache = { key, grid: g, occupied: new Map() };
   return g;

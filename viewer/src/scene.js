@@ -29,7 +29,8 @@ export class SceneView {
     this.buildings = new THREE.Group();
     this.scene.add(this.buildings);
     this.offset = [0, 0, 0];
-    this.box = new THREE.Box3();  // of the view frame (e, n, u)
+    this.box = new THREE.Box3();  // of the view frame (e, n, u): everything
+    this.focus = null;  // the part the presets frame (a city: its busiest tiles), else box
     this.buildingMaterial = new THREE.MeshLambertMaterial({ color: COLORS.building });
     this.pickedMaterial = new THREE.MeshLambertMaterial({ color: COLORS.picked });
     this.picked = null;
@@ -74,7 +75,8 @@ export class SceneView {
 
   fitOrtho() {
     const w = this.canvas.clientWidth || 1, h = this.canvas.clientHeight || 1;
-    const size = this.box.isEmpty() ? new THREE.Vector3(100, 100, 10) : this.box.getSize(new THREE.Vector3());
+    const b = this.framed();
+    const size = b.isEmpty() ? new THREE.Vector3(100, 100, 10) : b.getSize(new THREE.Vector3());
     // Scale so the whole box fits, north up, 4 % margin.
     const half = 0.52 * Math.max(size.x, size.y * w / h);
     this.ortho.left = -half; this.ortho.right = half;
@@ -82,8 +84,11 @@ export class SceneView {
     this.ortho.updateProjectionMatrix();
   }
 
+  framed() { return this.focus ?? this.box; }
+
   centre() {
-    return this.box.isEmpty() ? new THREE.Vector3() : this.box.getCenter(new THREE.Vector3());
+    const b = this.framed();
+    return b.isEmpty() ? new THREE.Vector3() : b.getCenter(new THREE.Vector3());
   }
 
   setControls(camera, rotate) {
@@ -102,7 +107,7 @@ export class SceneView {
   // The map preset: orthographic, straight down, north up, east right, the whole scene in view.
   topDown() {
     const c = this.centre();
-    const size = this.box.isEmpty() ? 100 : this.box.getSize(new THREE.Vector3()).z;
+    const size = this.box.isEmpty() ? 100 : this.box.getSize(new THREE.Vector3()).z;  // height: all
     this.ortho.position.set(c.x, c.z + size + 2000, -c.y);
     this.ortho.up.set(0, 0, -1);
     this.ortho.zoom = 1;
@@ -115,7 +120,7 @@ export class SceneView {
 
   orbit() {
     const c = this.centre();
-    const size = this.box.isEmpty() ? new THREE.Vector3(100, 100, 10) : this.box.getSize(new THREE.Vector3());
+    const size = this.framed().isEmpty() ? new THREE.Vector3(100, 100, 10) : this.framed().getSize(new THREE.Vector3());
     const r = 0.8 * Math.max(size.x, size.y);
     this.perspective.position.set(c.x - 0.3 * r, c.z + 0.7 * r, -c.y + 0.9 * r);
     this.perspective.up.set(0, 1, 0);

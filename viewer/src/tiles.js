@@ -14,7 +14,7 @@ export class TileLoader {
       id: t.id,
       // min/max are server (CRS) coordinates; the box is three.js world coordinates.
       box: new THREE.Box3().setFromPoints([view.toThree(t.min), view.toThree(t.max)]),
-      root: null, loading: false, lastSeen: 0,
+      buildings: t.buildings ?? 0, root: null, loading: false, lastSeen: 0,
     }));
     this.inFlight = 0;
     this.loadedCount = 0;
@@ -27,6 +27,15 @@ export class TileLoader {
     const b = new THREE.Box3();
     for (const t of this.tiles) b.union(t.box);
     return new THREE.Box3(new THREE.Vector3(b.min.x, -b.max.z, b.min.y), new THREE.Vector3(b.max.x, -b.min.z, b.max.y));
+  }
+
+  // The view box of the tile with the most buildings, grown by `margin` metres: what the
+  // presets frame first.
+  busiestBox(margin) {
+    const t = this.tiles.reduce((a, b) => (b.buildings > a.buildings ? b : a), this.tiles[0]);
+    const b = t.box;
+    return new THREE.Box3(new THREE.Vector3(b.min.x - margin, -b.max.z - margin, b.min.y),
+      new THREE.Vector3(b.max.x + margin, -b.min.z + margin, b.max.y));
   }
 
   wanted() {

@@ -52,7 +52,21 @@ try {
   await shot('viewer_sunhours');
   await page.click('#sunhours-hide');
   await idle();
-  // A plan from the west to the east of the tile, at 40 m, with A*.
+  // A plan from the west to the east of the tile, at 40 m, with A* (a bundle: the protocol's
+  // plan does not take a city yet).
+  const city = await page.evaluate(() => window.helio.info.bundle?.kind === 'city');
+  if (!city) await planShot();
+  if (await page.evaluate(() => window.helio.replay.loaded)) {
+    await page.selectOption('#replay-speed', '64');
+    await page.click('#replay-play');
+    await page.waitForFunction(() => window.helio.replay.ended, null, { timeout: 120000 });
+    await shot('viewer_replay_end');
+  }
+} finally {
+  await v.close();
+}
+
+async function planShot() {
   await page.selectOption('#planner', 'astar');
   await page.click('#pick-start');
   const box = await page.locator('#canvas').boundingBox();
@@ -63,12 +77,4 @@ try {
   await page.click('#plan-run');
   await page.waitForFunction(() => window.helio.lastPlan || window.helio.planError, null, { timeout: 60000 });
   await shot('viewer_plan');
-  if (await page.evaluate(() => window.helio.replay.loaded)) {
-    await page.selectOption('#replay-speed', '64');
-    await page.click('#replay-play');
-    await page.waitForFunction(() => window.helio.replay.ended, null, { timeout: 120000 });
-    await shot('viewer_replay_end');
-  }
-} finally {
-  await v.close();
 }
