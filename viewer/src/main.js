@@ -18,7 +18,7 @@ const MAX_CELLS = Number(params.get('cells')) || 40000;
 const hook = {
   state: 'loading', error: null, timings: {}, info: null, times: [], tiles: null,
   shadow: { time: null, height: null, updates: 0, busy: false, shaded: 0, cells: 0 },
-  sunHours: null, picked: null, lastRequest: null, lastPlan: null, planError: null,
+  sunHours: null, picked: null, lastRequest: null, lastPlan: null, plans: 0, planError: null,
   replay: { loaded: false, t: 0, duration: 0, playing: false, ended: false, switchesShown: [] },
 };
 window.helio = hook;
@@ -173,7 +173,7 @@ async function shadowOnce(k, z) {
   ground.show(grid, z, shadowColor(lit, occ));
   let shaded = 0;
   for (let i = 0; i < lit.length; i++) shaded += !lit[i] && !occ[i];
-  Object.assign(hook.shadow, { time: iso, height: z, shaded, cells: lit.length, grid, sun, updates: hook.shadow.updates + 1 });
+  Object.assign(hook.shadow, { time: iso, height: z, shaded, cells: lit.length, grid, sun, lit, occupied: occ, updates: hook.shadow.updates + 1 });
 }
 
 // Sun hours of a day at the chosen height: the day's slots' sunlit batches summed, each slot
@@ -289,12 +289,14 @@ async function runPlan() {
   try {
     const result = await rpc.call('plan', p);
     hook.lastPlan = result;
+    hook.plans++;
     planLayer.showPath(result, p.vehicle);
     $('plan-legend').hidden = !(result.path?.length > 1);
     $('plan-summary').textContent = summaryText(result);
   } catch (e) {
     // A refused request (-32602 ...) is the user's to fix, not a page failure: shown, not thrown.
     hook.planError = e.message;
+    hook.plans++;
     $('plan-summary').textContent = e.message;
   }
 }

@@ -26,7 +26,7 @@ export async function openViewer(browser, url, { width = 1200, height = 700, tim
   const context = await browser.newContext({ viewport: { width, height }, timezoneId });
   const page = await context.newPage();
   const errors = [];
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(`console: ${m.text()}`); });
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(`console: ${m.text()} [${m.location().url}]`); });
   page.on('pageerror', (e) => errors.push(`pageerror: ${e.message}`));
   page.on('requestfailed', (r) => errors.push(`requestfailed: ${r.url()} ${r.failure()?.errorText}`));
   await page.goto(url);

@@ -1,6 +1,7 @@
 // The browser tests' world, made by the real `helio` program: the Berlin-Kreuzberg tile
 // imported at 4 m, its shadow atlas for 2026-06-21 (04:00 to 22:00 CEST, 30 min slots, 2 m
-// cells), and a closed-loop `helio simulate` run of the berlin_dynamic scenario on that bundle.
+// cells), a closed-loop `helio simulate` run of the berlin_dynamic scenario on that bundle, and
+// the same file as a city of 500 m tiles with a two-slot atlas.
 // `node fixture.mjs setup` makes them (ctest's fixture step, about 10 to 20 s); every test then
 // starts its own `helio serve --http 127.0.0.1:0` on them.
 import { spawn, execFileSync } from 'node:child_process';
@@ -29,6 +30,8 @@ export const DAY = '2026-06-21';
 // The atlas's slots (setup() below), given to the page in its URL: `info` does not list them.
 export const SLOTS = [`${DAY}T04:00+02:00`, `${DAY}T22:00+02:00`, 30];
 export const SLOTS_QUERY = `?slots=${encodeURIComponent(SLOTS.join('/'))}`;
+export const CITY_SLOTS = [`${DAY}T07:00+02:00`, `${DAY}T19:00+02:00`, 720];
+export const CITY_SLOTS_QUERY = `?slots=${encodeURIComponent(CITY_SLOTS.join('/'))}`;
 
 export function fixturePaths(work = env.work()) {
   if (!fs.existsSync(path.join(work, 'fixture.done'))) {
@@ -44,6 +47,8 @@ function paths(work) {
     atlas: path.join(work, 'berlin.atlas'),
     scenario: path.join(work, 'berlin_dynamic.json'),
     sim: path.join(work, 'sim'),
+    city: path.join(work, 'city'),
+    cityAtlas: path.join(work, 'city-atlas'),
   };
 }
 
@@ -72,6 +77,13 @@ export function setup(work = env.work(), helio = env.helio()) {
     '--step', `${SLOTS[2]}m`, '--resolution', '2', '--out', p.atlas]);
   writeSimScenario(p.scenario, p.bundle);
   run(helio, ['simulate', p.scenario, '--out', p.sim]);
+  // A city of 500 m tiles from the same file, with a two-slot atlas (07:00 and 19:00).
+  const src = path.join(work, 'city-src');
+  fs.mkdirSync(src);
+  fs.symlinkSync(path.join(ASSETS, 'cities/berlin/kreuzberg_3910_5817.gml'), path.join(src, 'kreuzberg_3910_5817.gml'));
+  run(helio, ['import', src, '--tile-size', '500', '--resolution', '4', '--out', p.city]);
+  run(helio, ['atlas', p.city, '--start', CITY_SLOTS[0], '--end', CITY_SLOTS[1], '--step', `${CITY_SLOTS[2]}m`,
+    '--resolution', '4', '--out', p.cityAtlas]);
   fs.writeFileSync(stamp, new Date().toISOString() + '\n');
   return p;
 }

@@ -48,9 +48,9 @@ for (const [planner, start, goal] of [
     await page.click('#pick-start');
     await clickAt(page, [...start, 40]);
     await clickAt(page, [...goal, 40]);  // the second click picks the goal
-    const n = await page.evaluate(() => window.helio.lastPlan);
+    const n = await page.evaluate(() => window.helio.plans);
     await page.click('#plan-run');
-    await page.waitForFunction((old) => window.helio.lastPlan !== old || window.helio.planError, n, { timeout: 60000 });
+    await page.waitForFunction((k) => window.helio.plans > k, n, { timeout: 60000 });
     assert.equal(await page.evaluate(() => window.helio.planError), null);
     const req = await page.evaluate(() => window.helio.lastRequest);
     const got = await page.evaluate(() => window.helio.lastPlan);

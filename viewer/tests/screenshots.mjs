@@ -75,6 +75,6 @@ async function planShot() {
     await page.mouse.click(box.x + px.x, box.y + px.y);
   }
   await page.click('#plan-run');
-  await page.waitForFunction(() => window.helio.lastPlan || window.helio.planError, null, { timeout: 60000 });
+  await page.waitForFunction(() => window.helio.plans > 0, null, { timeout: 60000 });
   await shot('viewer_plan');
 }
