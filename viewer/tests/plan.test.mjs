@@ -63,7 +63,10 @@ for (const [planner, start, goal] of [
     for (const [a, b] of [[p.mission.start, start], [p.mission.goal, goal]]) {
       assert.ok(Math.hypot(a[0] - b[0], a[1] - b[1]) < 2.0, `clicked ${a}, aimed at ${b}`);
       assert.equal(a[2], 40);
+      assert.ok(a.slice(0, 2).every((c) => Math.abs(c * 10 - Math.round(c * 10)) < 1e-9), `${a} in decimetres`);
     }
+    // The departure follows the slider.
+    assert.equal(p.mission.departure, await page.locator('#time-label').textContent());
     assert.equal(got.status, 'found', got.reason);
 
     const want = planWithCli(p, planner);
@@ -82,3 +85,18 @@ for (const [planner, start, goal] of [
     assert.deepEqual(errors, []);
   });
 }
+
+test('a refused plan request is shown with the server\'s message', async () => {
+  const { page, errors } = v;
+  // 0.5 m over the whole tile and a 20 m band: some 55 million lattice nodes, over the
+  // server's 10 million (docs/protocol.md, plan): -32602 naming planning.resolution_m.
+  await page.fill('#plan-res', '0.5');
+  const n = await page.evaluate(() => window.helio.plans);
+  await page.click('#plan-run');
+  await page.waitForFunction((k) => window.helio.plans > k, n, { timeout: 60000 });
+  const err = await page.evaluate(() => window.helio.planError);
+  assert.ok(err && err.includes('-32602') && err.includes('resolution_m'), err);
+  assert.equal(await page.locator('#plan-summary').textContent(), err);
+  await page.fill('#plan-res', '8');
+  assert.deepEqual(errors, []);
+});

@@ -3,7 +3,7 @@
 // slider; the sun-hours layer equals the sum of the server's own sunlit answers over the day.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { fixturePaths, startServe, screenshotPath, SLOTS_QUERY } from './fixture.mjs';
+import { fixturePaths, startServe, screenshotPath, SLOTS, SLOTS_QUERY } from './fixture.mjs';
 import { startViewer, slideTo } from './browser.mjs';
 import { decode, classify, shadeSides } from './pixels.mjs';
 
@@ -92,7 +92,7 @@ test('sun hours are the day\'s sunlit slots summed, per cell', async () => {
   for (const t of sh.slotTimes) {
     const res = await fetch(`${v.serve.url}rpc`, { method: 'POST', body: JSON.stringify({ id: 1, method: 'sunlit', params: { points: pts, time: t } }) });
     const lit = (await res.json()).result.sunlit;
-    lit.forEach((b, i) => { want[i] += b ? sh.stepH : 0; });
+    lit.forEach((b, i) => { want[i] += b ? SLOTS[2] / 60 : 0; });  // the atlas's step, hours
   }
   let compared = 0;
   cells.forEach((k, i) => {
