@@ -68,12 +68,10 @@ echo "== the web viewer: screenshots of its states into $out/viewer"
 # The demo's own Berlin bundle and atlas and the hybrid run's replay, served by
 # `helio serve --http 127.0.0.1:0` and driven in Debian's chromium by playwright-core.
 replay="$out/simulate/hybrid"
-# The atlas's slots, for the page's time slider (info does not list them; docs/viewer.md).
-slots="?slots=2026-06-21T00:00%2B02:00/2026-06-22T00:00%2B02:00/15"
 [ -f "$replay/replay.json" ] || replay="$out/simulate"
 node "$root/viewer/tests/screenshots.mjs" --helio "$helio" --bundle "$out/berlin" \
   --atlas "$out/berlin-2026-06-21.atlas" --replay "$replay" \
-  --viewer "${BUILD_DIR:-$root/build}/viewer/dist" --out "$out/viewer" --query "$slots"
+  --viewer "${BUILD_DIR:-$root/build}/viewer/dist" --out "$out/viewer"
 echo "== open the viewer: run"
 echo "   $helio serve $out/berlin --atlas $out/berlin-2026-06-21.atlas --replay $replay --http 127.0.0.1:8080"
-echo "   and open http://127.0.0.1:8080/$slots in a browser (docs/viewer.md)"
+echo "   and open http://127.0.0.1:8080/ in a browser (docs/viewer.md)"

@@ -534,6 +534,9 @@ server::BundleInfo CityEnvironment::info() const {
   i.origin_h_m = o.h_m;
   i.resolution_m = city_.resolution_m;
   i.atlas = atlas_dir_.empty() ? std::string() : atlas_dir_.filename().string();
+  if (atlas_ && !atlas_->slot_times.empty())
+    i.atlas_slots = {atlas_->slot_times.size(), atlas_->slot_times.front(),
+                     atlas_->slot_times.back(), atlas_->step_s};
   i.tiles = city_.tiles.size();
   i.tile_size_m = city_.tile_size_m;
   return i;

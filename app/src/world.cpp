@@ -83,6 +83,9 @@ World open_world(const WorldSource& source, const WorldUse& use) {
     atlas.emplace(shadow::Atlas::open(source.atlas, bundle->metadata.bundle_id));
   const auto o = environment_options(bundle->occupancy->bounds(), atlas ? &*atlas : nullptr, use,
                                      source.shadow_mode);
+  if (atlas && atlas->slot_count() > 0)  // read before the environment takes the atlas
+    w.info.atlas_slots = {atlas->slot_count(), atlas->slot(0).time,
+                          atlas->slot(atlas->slot_count() - 1).time, atlas->step_s()};
   w.bundle = bundle;
   w.env = std::make_shared<shadow::LocalEnvironment>(bundle, o, std::move(atlas));
   const auto& m = bundle->metadata;

@@ -47,6 +47,14 @@ void handle_hello(CallContext& c) {
               {"limits", limits_json(c.limits)}};
 }
 
+json atlas_slots_json(const BundleInfo::AtlasSlots& s) {
+  if (s.count == 0) return nullptr;
+  return {{"count", s.count},
+          {"start_utc", shadow::format_iso8601(s.first)},
+          {"end_utc", shadow::format_iso8601(s.last)},
+          {"step_s", s.step_s > 0 ? json(s.step_s) : json(nullptr)}};
+}
+
 void handle_info(CallContext& c) {
   json bundle = nullptr;
   if (const auto& b = c.bundle_info) {
@@ -57,6 +65,7 @@ void handle_info(CallContext& c) {
          {{"lat_deg", b->origin_lat_deg}, {"lon_deg", b->origin_lon_deg}, {"h_m", b->origin_h_m}}},
         {"resolution_m", b->resolution_m},
         {"atlas", b->atlas.empty() ? json(nullptr) : json(b->atlas)},
+        {"atlas_slots", atlas_slots_json(b->atlas_slots)},
         {"kind", b->kind}};
     if (b->kind == "city") {
       bundle["tiles"] = b->tiles;

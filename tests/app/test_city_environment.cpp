@@ -316,6 +316,13 @@ TEST(CityEnvironment, BoundsAreTheSquaresAndInfoSaysCity) {
   EXPECT_EQ(info.kind, "city");
   EXPECT_EQ(info.crs, "EPSG:25833");
   EXPECT_EQ(info.tiles, f.manifest.tiles.size());
+  EXPECT_EQ(info.atlas_slots.count, 0u);  // opened without its atlas
+  // With it: the slots the fixture wrote (four, 2 h apart from 08:00 UTC).
+  const auto with_atlas = CityEnvironment(f.city, f.atlas).info().atlas_slots;
+  EXPECT_EQ(with_atlas.count, 4u);
+  EXPECT_EQ(with_atlas.first.unix_s, test::kFixtureStartUnixS);
+  EXPECT_EQ(with_atlas.last.unix_s, test::kFixtureStartUnixS + 3 * test::kFixtureStepS);
+  EXPECT_EQ(with_atlas.step_s, test::kFixtureStepS);
   EXPECT_THROW(CityEnvironment(f.city, f.city), InputError);  // not an atlas dir
 }
 

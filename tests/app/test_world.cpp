@@ -92,6 +92,11 @@ TEST_F(World, SunWindowSpansTheAtlasSlotsWithAnHourEitherSide) {
   EXPECT_DOUBLE_EQ(o.sun_window_s, (last_slot() - first_slot()) + 2 * kHour);
   EXPECT_TRUE(w.env->has_atlas());
   EXPECT_EQ(w.info.atlas, "box.atlas");
+  // info's slot summary (a viewer's time slider) is the three slots this fixture wrote.
+  EXPECT_EQ(w.info.atlas_slots.count, 3u);
+  EXPECT_EQ(w.info.atlas_slots.first.unix_s, first_slot());
+  EXPECT_EQ(w.info.atlas_slots.last.unix_s, last_slot());
+  EXPECT_EQ(w.info.atlas_slots.step_s, 900.0);
   EXPECT_EQ(w.info.bundle_id, w.bundle->metadata.bundle_id);
   EXPECT_DOUBLE_EQ(w.info.origin_lat_deg, 52.5);
   // A scenario over the same bundle and atlas gets the same window, whatever its departure

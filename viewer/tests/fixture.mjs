@@ -27,11 +27,12 @@ export const env = {
 };
 
 export const DAY = '2026-06-21';
-// The atlas's slots (setup() below), given to the page in its URL: `info` does not list them.
+// The atlases' --start, --end and --step (minutes) in setup() below. The page takes their
+// slots from the server's `info` (bundle.atlas_slots), so the URLs give none (no ?slots=).
 export const SLOTS = [`${DAY}T04:00+02:00`, `${DAY}T22:00+02:00`, 30];
-export const SLOTS_QUERY = `?slots=${encodeURIComponent(SLOTS.join('/'))}`;
+export const SLOTS_QUERY = '';
 export const CITY_SLOTS = [`${DAY}T07:00+02:00`, `${DAY}T19:00+02:00`, 720];
-export const CITY_SLOTS_QUERY = `?slots=${encodeURIComponent(CITY_SLOTS.join('/'))}`;
+export const CITY_SLOTS_QUERY = '';
 
 export function fixturePaths(work = env.work()) {
   if (!fs.existsSync(path.join(work, 'fixture.done'))) {

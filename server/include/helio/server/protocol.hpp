@@ -6,6 +6,7 @@
 
 #include "helio/mapping/bundle.hpp"
 #include "helio/shadow/environment.hpp"
+#include "helio/shadow/time.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -46,11 +47,18 @@ inline constexpr int kBusy = -32004;
 struct BundleInfo {
   std::string bundle_id;
   std::string crs;
-  double origin_lat_deg = 0;    ///< Bundle origin, degrees north.
-  double origin_lon_deg = 0;    ///< Bundle origin, degrees east.
-  double origin_h_m = 0;        ///< Bundle origin, metres above the WGS84 ellipsoid.
-  double resolution_m = 0;      ///< Occupancy voxel edge, metres.
-  std::string atlas;            ///< Atlas file name, empty when none.
+  double origin_lat_deg = 0;  ///< Bundle origin, degrees north.
+  double origin_lon_deg = 0;  ///< Bundle origin, degrees east.
+  double origin_h_m = 0;      ///< Bundle origin, metres above the WGS84 ellipsoid.
+  double resolution_m = 0;    ///< Occupancy voxel edge, metres.
+  std::string atlas;          ///< Atlas file name, empty when none.
+  /// The atlas's slots (for a viewer's time slider): how many, the first and the last, and
+  /// the nominal spacing (0: not uniform). No slots: count 0.
+  struct AtlasSlots {
+    std::size_t count = 0;
+    shadow::UtcTime first, last;
+    double step_s = 0;
+  } atlas_slots;
   std::string kind = "bundle";  ///< "bundle", or "city" (a city of tiles, docs/world.md).
   std::size_t tiles = 0;        ///< A city's tiles.
   double tile_size_m = 0;       ///< A city's tile size, metres.
