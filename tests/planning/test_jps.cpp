@@ -221,8 +221,9 @@ TEST(Jps, PlannerMatchesAstarAndRefusesNonGeometricRequests) {
     const auto j = plan(env, lat, req);
     ASSERT_EQ(a.status, j.status) << j.reason;
     EXPECT_EQ(j.planner, "jps");
-    if (a.status == PlanStatus::Found)
+    if (a.status == PlanStatus::Found) {
       EXPECT_NEAR(j.metrics.path_length_m, a.metrics.path_length_m, 1e-9 * a.metrics.path_length_m);
+    }
     ++compared;
   }
   EXPECT_EQ(compared, 20);
