@@ -88,7 +88,7 @@ std::string read_token(const std::string& file) {
 /// are told about it. Declared before the servers, destroyed after them.
 struct Served {
   std::optional<helio::app::World> world;
-  std::unique_ptr<helio::app::CityEnvironment> city;
+  std::shared_ptr<const helio::app::CityEnvironment> city;
   const helio::shadow::Environment* env = nullptr;
   std::optional<helio::server::BundleInfo> info;
   helio::server::CityServices services;
@@ -104,10 +104,11 @@ void open_served(const ServeOptions& o, Served& s) {
     co.use = use;
     if (o.exact) co.shadow_mode = helio::shadow::ShadowMode::exact;
     std::cerr << "helio serve: city " << o.bundle << "\n";
-    s.city = std::make_unique<helio::app::CityEnvironment>(o.bundle, o.atlas, co);
+    s.city = std::make_shared<const helio::app::CityEnvironment>(o.bundle, o.atlas, co);
     s.services.from_wgs84 = [c = s.city.get()](const Eigen::Vector3d& g) {
       return c->from_wgs84(g);
     };
+    s.services.mission_frame = helio::app::city_mission_frames(s.city);
     // A tile's clearance map is built on its first clearance query: always on a worker.
     s.services.clearance_ready = [] { return false; };
     s.env = s.city.get();

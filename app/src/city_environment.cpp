@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <sstream>
 #include <utility>
@@ -817,6 +818,71 @@ std::vector<bool> CityMissionEnvironment::sunlit_batch(const std::vector<Eigen::
         for (std::size_t k = 0; k < idx.size(); ++k) out[idx[k]] = r[k];
       });
   return out;
+}
+
+// ---- plan on a served city ----
+
+std::optional<std::string> atlas_time_problem(const CityEnvironment& city,
+                                              shadow::UtcTime departure, double horizon_s) {
+  const auto& atlas = city.atlas_manifest();
+  if (!atlas || atlas->slot_times.empty()) return std::nullopt;
+  const double half = 0.5 * atlas->step_s;
+  const double t0 = atlas->slot_times.front().unix_s - half;
+  const double t1 = atlas->slot_times.back().unix_s + half;
+  if (departure.unix_s >= t0 && departure.unix_s + horizon_s <= t1) return std::nullopt;
+  std::ostringstream os;
+  os << "the flight from " << shadow::format_iso8601(departure) << " for up to " << horizon_s
+     << " s leaves the city atlas's time range " << shadow::format_iso8601(shadow::UtcTime{t0})
+     << " .. " << shadow::format_iso8601(shadow::UtcTime{t1});
+  return os.str();
+}
+
+server::MissionFrameFactory city_mission_frames(std::shared_ptr<const CityEnvironment> city) {
+  struct Frames {
+    std::mutex mutex;
+    std::map<std::size_t, std::shared_ptr<const CityMissionEnvironment>> by_tile;
+  };
+  auto frames = std::make_shared<Frames>();
+  return [city = std::move(city), frames](const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
+                                          double margin_m, shadow::UtcTime departure,
+                                          double horizon_s) {
+    for (const auto& [p, name] : {std::pair{start, "start"}, std::pair{goal, "goal"}})
+      if (!city->tile_at(p.x(), p.y())) {
+        std::ostringstream os;
+        os.precision(10);
+        os << name << " (" << p.x() << ", " << p.y() << ") in " << city->manifest().crs
+           << " is in no tile of the city";
+        throw InputError(os.str());
+      }
+    if (auto problem = atlas_time_problem(*city, departure, horizon_s))
+      throw InputError("departure: " + *problem +
+                       "; depart inside it, shorten planning.max_flight_time_s, or build the "
+                       "atlas for the flight's hours");
+    const std::size_t tile = *city->tile_at(start.x(), start.y());
+    std::shared_ptr<const CityMissionEnvironment> whole;
+    {
+      std::lock_guard<std::mutex> lock(frames->mutex);
+      auto& e = frames->by_tile[tile];
+      if (!e) e = std::make_shared<const CityMissionEnvironment>(city, tile);
+      whole = e;
+    }
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    Eigen::AlignedBox3d box;
+    box.extend(whole->from_crs(start));
+    box.extend(whole->from_crs(goal));
+    box.min() -= Eigen::Vector3d(margin_m, margin_m, 0);
+    box.max() += Eigen::Vector3d(margin_m, margin_m, 0);
+    box.min().z() = -kInf;
+    box.max().z() = kInf;
+    const std::shared_ptr<const CityMissionEnvironment> env = whole->with_box(box);
+    server::MissionFrame f;
+    f.env = env;
+    f.from_served = [env](const Eigen::Vector3d& p) { return env->from_crs(p); };
+    f.to_served = [env](const Eigen::Vector3d& p) { return env->to_crs(p); };
+    f.crs = city->manifest().crs;
+    f.tile = city->manifest().tiles[tile].id;
+    return f;
+  };
 }
 
 }  // namespace helio::app

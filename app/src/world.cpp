@@ -142,26 +142,16 @@ Eigen::Vector3d city_point(const planning::ScenarioPoint& p, const CityEnvironme
 /// planning.max_flight_time_s, else what the battery allows (derived_horizon_s) when that is
 /// finite, else only the departure is checked.
 void check_atlas_time(const planning::MissionScenario& s, const CityEnvironment& city) {
-  const auto& atlas = city.atlas_manifest();
-  if (!atlas || atlas->slot_times.empty() || s.fixed_sun_enu || !s.departure_given) return;
-  const double half = 0.5 * atlas->step_s;
-  const double t0 = atlas->slot_times.front().unix_s - half;
-  const double t1 = atlas->slot_times.back().unix_s + half;
-  const double dep = s.request.departure.unix_s;
+  if (s.fixed_sun_enu || !s.departure_given) return;
   double horizon = s.request.limits.max_flight_time_s;
   if (!(horizon > 0)) horizon = planning::derived_horizon_s(s.request.vehicle);
   if (!std::isfinite(horizon)) horizon = 0;  // no bound known: the departure only
-  if (dep >= t0 && dep + horizon <= t1) return;
-  std::ostringstream os;
-  os << s.file << ": mission.departure: the flight from "
-     << shadow::format_iso8601(s.request.departure) << " for up to " << horizon
-     << " s (planning.max_flight_time_s, else the battery's horizon) leaves the city atlas's "
-        "time range "
-     << shadow::format_iso8601(shadow::UtcTime{t0}) << " .. "
-     << shadow::format_iso8601(shadow::UtcTime{t1})
-     << "; depart inside it, shorten planning.max_flight_time_s, or build the atlas for the "
-        "flight's hours";
-  throw InputError(os.str());
+  const auto problem = atlas_time_problem(city, s.request.departure, horizon);
+  if (!problem) return;
+  throw InputError(s.file + ": mission.departure: " + *problem +
+                   " (planning.max_flight_time_s, else the battery's horizon); depart inside "
+                   "it, shorten planning.max_flight_time_s, or build the atlas for the "
+                   "flight's hours");
 }
 
 /// A scenario on a tiled city: the CityEnvironment, seen from the frame of the start's tile

@@ -292,7 +292,8 @@ constexpr ParamSpec kShadowVolumeParams[] = {{"building", K::index, N::one_of},
 constexpr ParamSpec kPlanParams[] = {
     {"name", K::string, N::optional},    {"description", K::string, N::optional},
     {"vehicle", K::object, N::optional}, {"planning", K::object, N::optional},
-    {"mission", K::object, N::required}, {"privacy", K::object, N::optional}};
+    {"mission", K::object, N::required}, {"privacy", K::object, N::optional},
+    {"margin_m", K::finite, N::optional}};
 
 using C = MethodCost;
 const std::array<MethodSpec, 11> kTable{{

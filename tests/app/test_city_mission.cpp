@@ -8,8 +8,10 @@
 #include "helio/app/city_environment.hpp"
 #include "helio/app/world.hpp"
 #include "helio/mapping/errors.hpp"
+#include "helio/mapping/georeference.hpp"
 #include "helio/planning/plan.hpp"
 #include "helio/planning/scenario.hpp"
+#include "helio/server/protocol.hpp"
 #include "helio/shadow/local_environment.hpp"
 #include "support/cli.hpp"
 
@@ -156,6 +158,10 @@ class ByProj {
         return ProjPoint{i, tiles_[i].to_local(crs)};
     }
     return std::nullopt;
+  }
+  /// The frame point's CRS position by PROJ (the height is the ellipsoidal height).
+  Eigen::Vector3d crs(const Eigen::Vector3d& p) const {
+    return to_crs_(frame_.local_to_geographic(p));
   }
 
  private:
@@ -379,6 +385,135 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
   std::ifstream in(dir.path() / "out" / "summary.json");
   const auto summary = nlohmann::json::parse(in);
   EXPECT_NEAR(summary["summary"]["path_length_m"].get<double>(), r.metrics.path_length_m, 1e-6);
+}
+
+/// The server's `plan` on a city (`helio serve CITY`: CityServices::mission_frame =
+/// city_mission_frames): the same request a scenario file makes, sent as served CRS points
+/// and CRS heights. Truths: the scenario planned in-process (load_world) with the band PROJ
+/// puts at the mission's midpoint, and PROJ taking the frame path back to the CRS.
+class CityServerPlan : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto& f = city_atlas_fixture();
+    city_ = open_city(f);
+    server::CityServices services;
+    services.from_wgs84 = [c = city_](const Eigen::Vector3d& g) { return c->from_wgs84(g); };
+    services.mission_frame = city_mission_frames(city_);
+    server::Limits limits;
+    limits.max_plan_time_s = limits.max_request_time_s = 600;  // no machine-load dependence
+    dispatcher_.emplace(*city_, city_->info(), limits, "", services);
+  }
+  nlohmann::json call(const nlohmann::json& params) const {
+    server::Dispatcher::Session session;
+    const auto out = dispatcher_->handle(
+        nlohmann::json{{"id", 1}, {"method", "plan"}, {"params", params}}.dump(), session);
+    return nlohmann::json::parse(out.reply);
+  }
+  static nlohmann::json params(const nlohmann::json& start, const nlohmann::json& goal,
+                               double z_min, double z_max, const std::string& departure) {
+    return {{"vehicle", {{"z_min_m", z_min}, {"z_max_m", z_max}, {"battery_capacity_j", 50000}}},
+            {"planning", {{"resolution_m", 4}, {"planner", "astar"}}},
+            {"mission", {{"start", start}, {"goal", goal}, {"departure", departure}}},
+            {"margin_m", 150}};
+  }
+  std::shared_ptr<const CityEnvironment> city_;
+  std::optional<server::Dispatcher> dispatcher_;
+};
+
+TEST_F(CityServerPlan, AcrossTilesItIsTheScenarioPlanWithItsPathInTheCrs) {
+  const auto& f = city_atlas_fixture();
+  std::size_t sw = 0, ne = 0;
+  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
+    const auto& c = f.manifest.tiles[i].bounds.min();
+    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
+    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
+  }
+  ASSERT_NE(sw, ne);
+  const auto& ts = f.manifest.tiles[sw];
+  const nlohmann::json start = crs_at(ts, 10, 10, 30),
+                       goal = crs_at(f.manifest.tiles[ne], -10, -10, 30);
+  const double z_min = ts.origin.h_m + 8, z_max = ts.origin.h_m + 48;  // CRS heights
+  const auto reply = call(params(start, goal, z_min, z_max, "2026-06-21T08:30:00Z"));
+  ASSERT_TRUE(reply.contains("result")) << reply.dump();
+  const auto& res = reply["result"];
+  ASSERT_EQ(res["status"], "found") << res.dump();
+  EXPECT_EQ(res["frame"]["crs"], f.manifest.crs);
+  EXPECT_EQ(res["frame"]["tile"], ts.id);
+
+  // The scenario: the band in the frame's heights at the midpoint of start and goal, by PROJ.
+  const mapping::Georeference frame(f.manifest.crs, ts.origin);
+  const Eigen::Vector3d s_crs(start["crs"][0], start["crs"][1], start["crs"][2]);
+  const Eigen::Vector3d g_crs(goal["crs"][0], goal["crs"][1], goal["crs"][2]);
+  const Eigen::Vector3d mid = 0.5 * (s_crs + g_crs);
+  helio::test::TempDir dir("helio_city_server_plan_");
+  nlohmann::json sc_json = params(start, goal, 0, 0, "2026-06-21T08:30:00Z");
+  sc_json.erase("margin_m");
+  sc_json["name"] = "across";
+  sc_json["city"] = {{"city", f.city.string()}, {"atlas", f.atlas.string()}, {"margin_m", 150}};
+  sc_json["vehicle"]["z_min_m"] = frame.to_local({mid.x(), mid.y(), z_min}).z();
+  sc_json["vehicle"]["z_max_m"] = frame.to_local({mid.x(), mid.y(), z_max}).z();
+  const fs::path file = dir.path() / "across.json";
+  std::ofstream(file) << sc_json.dump(2);
+  const auto sc = planning::load_mission_scenario(file);
+  const auto world = load_world(sc);
+  const planning::PlanResult r = planning::plan(*world.env, make_request(sc, world));
+  ASSERT_EQ(r.status, planning::PlanStatus::Found) << r.reason;
+  ASSERT_EQ(res["path"].size(), r.path.size());
+  for (const char* k : {"path_length_m", "net_energy_j", "flight_time_s", "time_in_shadow_s"})
+    EXPECT_NEAR(res["summary"][k].get<double>(), nlohmann::json(r.metrics)[k].get<double>(), 1e-6)
+        << k;
+  // Every vertex: the in-process frame vertex taken to the CRS by PROJ, within the fits' 1 cm.
+  const ByProj by_proj(f, ts.origin);
+  for (std::size_t i = 0; i < r.path.size(); ++i) {
+    const auto& p = res["path"][i]["position"];
+    const Eigen::Vector3d served(p[0], p[1], p[2]);
+    EXPECT_LT((served - by_proj.crs(r.path[i].position)).norm(), 0.01) << "vertex " << i;
+    EXPECT_EQ(res["path"][i]["sunlit"].get<bool>(), r.path[i].sunlit) << "vertex " << i;
+  }
+  // The ends are the requested points, snapped to the 4 m lattice.
+  const auto end_at = [&](std::size_t i) {
+    const auto& p = res["path"][i]["position"];
+    return Eigen::Vector3d(p[0], p[1], p[2]);
+  };
+  EXPECT_LT((end_at(0) - s_crs).norm(), 4 * std::sqrt(3.0));
+  EXPECT_LT((end_at(res["path"].size() - 1) - g_crs).norm(), 4 * std::sqrt(3.0));
+}
+
+TEST_F(CityServerPlan, BadRequestsAreInvalidParamsNamingTheField) {
+  const auto& f = city_atlas_fixture();
+  const auto& t = f.manifest.tiles.front();
+  const double h = t.origin.h_m;
+  const auto refused = [&](const nlohmann::json& p, const std::string& needle) {
+    const auto reply = call(p);
+    ASSERT_TRUE(reply.contains("error")) << reply.dump();
+    EXPECT_EQ(reply["error"]["code"], -32602) << reply.dump();
+    EXPECT_NE(reply["error"]["message"].get<std::string>().find(needle), std::string::npos)
+        << reply.dump();
+  };
+  const std::string dep = "2026-06-21T08:30:00Z";
+  refused(params(nlohmann::json::array({0, 0, 30}), crs_at(t, 10, 0, 30), h + 8, h + 48, dep),
+          "params.mission.start: local metres [x, y, z] are not a position in a served city");
+  refused(params(crs_at(t, 0, 0, 30), crs_at(t, 0, 1e5, 30), h + 8, h + 48, dep),
+          "params.mission: goal (");
+  // The atlas answers 07:00 .. 15:00 (slots 08:00 .. 14:00, 2 h apart).
+  refused(params(crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30), h + 8, h + 48, "2026-06-21T16:00:00Z"),
+          "params.mission: departure: the flight from 2026-06-21T16:00:00Z");
+  auto p = params(crs_at(t, 0, 0, 30), crs_at(t, 10, 0, 30), h + 8, h + 48, dep);
+  p["margin_m"] = -1;
+  refused(p, "params.margin_m: must be in [0, ");
+  p["margin_m"] = 1e9;
+  refused(p, "params.margin_m: must be in [0, ");
+  // A served bundle (no mission frames) refuses margin_m.
+  const server::Dispatcher bundle_like(*city_, std::nullopt, server::Limits{});
+  server::Dispatcher::Session session;
+  p["margin_m"] = 10;
+  const auto out = nlohmann::json::parse(
+      bundle_like
+          .handle(nlohmann::json{{"id", 1}, {"method", "plan"}, {"params", p}}.dump(), session)
+          .reply);
+  EXPECT_NE(out["error"]["message"].get<std::string>().find("params.margin_m: only for a plan"),
+            std::string::npos)
+      << out.dump();
 }
 
 void expect_input_error(const fs::path& file, const std::string& needle) {

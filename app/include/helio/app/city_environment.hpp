@@ -234,4 +234,18 @@ class CityMissionEnvironment final : public shadow::Environment {
   Eigen::AlignedBox3d bounds_;
 };
 
+/// Why a flight from `departure` lasting up to `horizon_s` (0: the departure only) cannot be
+/// answered by the city's atlas: it leaves the atlas's time range (first slot - step/2 ..
+/// last slot + step/2), where no unit answers and each tile would fall back to its first
+/// unit's shadows. nullopt when it can, or when the city has no atlas.
+std::optional<std::string> atlas_time_problem(const CityEnvironment& city,
+                                              shadow::UtcTime departure, double horizon_s);
+
+/// CityServices::mission_frame for `helio serve CITY` (docs/protocol.md, "plan on a city"):
+/// a mission is planned in the frame of its start's tile, cut to the box of start and goal
+/// grown by the margin. One CityMissionEnvironment per frame tile is made on first use (its
+/// PROJ fits) and kept; each request gets its own box of it. Throws InputError for a point in
+/// no tile or a flight outside the atlas's hours.
+server::MissionFrameFactory city_mission_frames(std::shared_ptr<const CityEnvironment> city);
+
 }  // namespace helio::app

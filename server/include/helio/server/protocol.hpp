@@ -112,6 +112,26 @@ struct SlowCall;
 
 class Raycaster;
 
+/// Where a `plan` on a served city runs (docs/protocol.md, "plan on a city"): the
+/// environment of one tile's frame, cut to the mission's box, and the maps between that frame
+/// and the served coordinates (the city's CRS).
+struct MissionFrame {
+  std::shared_ptr<const shadow::Environment> env;
+  std::function<Eigen::Vector3d(const Eigen::Vector3d&)> from_served;
+  /// nullopt outside every tile.
+  std::function<std::optional<Eigen::Vector3d>(const Eigen::Vector3d&)> to_served;
+  std::string crs;   ///< The served coordinates' CRS.
+  std::string tile;  ///< The id of the tile whose frame `env` is.
+};
+
+/// Makes the MissionFrame of a mission from `start` to `goal` (served coordinates), its box
+/// grown by `margin_m` horizontally, for a flight from `departure` lasting at most `horizon_s`
+/// (0: the departure only). Throws helio::InputError when the mission cannot be planned there
+/// (a point in no tile, a flight outside the atlas's hours). Must be thread-safe.
+using MissionFrameFactory =
+    std::function<MissionFrame(const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
+                               double margin_m, shadow::UtcTime departure, double horizon_s)>;
+
 /// What a Dispatcher serves beyond the Environment interface. Without a bundle, `raycast`
 /// and `shadow_volume` answer kUnavailable and `plan` takes local coordinates only.
 struct CityServices {
@@ -125,6 +145,9 @@ struct CityServices {
   /// coordinates, for requests with "frame": "wgs84" (docs/protocol.md). Empty: such
   /// requests are refused. Must be thread-safe.
   std::function<Eigen::Vector3d(const Eigen::Vector3d&)> from_wgs84 = {};
+  /// A tiled city: where `plan` runs (app::city_mission_frames). Empty: `plan` runs on the
+  /// served environment itself.
+  MissionFrameFactory mission_frame = {};
 };
 
 /// Compares two strings in time that depends only on their lengths (for tokens).
