@@ -18,6 +18,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <thread>
 
@@ -129,6 +130,40 @@ TEST(CityCliServe, ServesACityWithItsAtlasOnASocket) {
   ASSERT_TRUE(r.contains("result")) << r.dump();
   const auto want = city.sunlit_batch(points, shadow::parse_iso8601("2026-06-21T10:00:00Z"));
   for (std::size_t i = 0; i < points.size(); ++i) EXPECT_EQ(r["result"]["sunlit"][i], want[i]) << i;
+  // plan on the served city (docs/protocol.md, "plan on a city"): CRS points in two tiles, the
+  // path back in the CRS, its frame the start's tile by the manifest's squares, every vertex
+  // free by the server's own occupancy and the ends at the requested points (4 m lattice).
+  const auto& t0 = f.manifest.tiles.front();
+  const auto& t1 = f.manifest.tiles.back();
+  const Eigen::Vector3d a(t0.bounds.center().x(), t0.bounds.center().y(), t0.origin.h_m + 30);
+  const Eigen::Vector3d b(t1.bounds.center().x(), t1.bounds.center().y(), t1.origin.h_m + 30);
+  const json plan = c.call({{"id", 3},
+                            {"method", "plan"},
+                            {"params",
+                             {{"vehicle",
+                               {{"z_min_m", t0.origin.h_m + 8},
+                                {"z_max_m", t0.origin.h_m + 48},
+                                {"battery_capacity_j", 5e4}}},
+                              {"planning", {{"resolution_m", 4}, {"planner", "astar"}}},
+                              {"mission",
+                               {{"start", {{"crs", {a.x(), a.y(), a.z()}}}},
+                                {"goal", {{"crs", {b.x(), b.y(), b.z()}}}},
+                                {"departure", "2026-06-21T10:00:00+02:00"}}},
+                              {"margin_m", 100}}}});
+  ASSERT_TRUE(plan.contains("result")) << plan.dump();
+  ASSERT_EQ(plan["result"]["status"], "found") << plan.dump();
+  EXPECT_EQ(plan["result"]["frame"]["tile"], t0.id);
+  json verts = json::array();
+  for (const auto& v : plan["result"]["path"]) verts.push_back(v["position"]);
+  const auto at = [&](std::size_t i) {
+    return Eigen::Vector3d(verts[i][0], verts[i][1], verts[i][2]);
+  };
+  EXPECT_LT((at(0) - a).norm(), 4 * std::sqrt(3.0));
+  EXPECT_LT((at(verts.size() - 1) - b).norm(), 4 * std::sqrt(3.0));
+  const json occ = c.call({{"id", 4}, {"method", "occupancy"}, {"params", {{"points", verts}}}});
+  ASSERT_TRUE(occ.contains("result")) << occ.dump();
+  for (std::size_t i = 0; i < verts.size(); ++i)
+    EXPECT_EQ(occ["result"]["occupancy"][i], "free") << "vertex " << i << " " << verts[i];
   ::kill(pid, SIGTERM);
   int status = 0;
   ::waitpid(pid, &status, 0);
