@@ -5,6 +5,8 @@
 // compiled with the defines of its pkg-config file (server/CMakeLists.txt).
 #include "helio/server/http_bridge.hpp"
 
+#include "worker_pool.hpp"
+
 #include "helio/mapping/errors.hpp"
 
 #include <httplib.h>
@@ -90,99 +92,26 @@ std::optional<std::string> read_file(const fs::path& file) {
   return std::move(ss).str();
 }
 
-/// Threads for slow calls (plan, shadow_volume, ...), as the socket server's pool: at most
-/// `max_queued` calls wait beyond the idle workers; a caller waits for its result until the
-/// call's deadline and then answers kTimeLimit (the work is cancelled cooperatively).
-class SlowPool {
- public:
-  SlowPool(const Dispatcher& d, std::size_t max_queued) : dispatcher_(d), max_queued_(max_queued) {}
-  ~SlowPool() { shutdown(); }
-
-  void start(unsigned n) {
-    for (unsigned i = 0; i < n; ++i) threads_.emplace_back([this] { work(); });
-  }
-  void shutdown() {
-    {
-      std::lock_guard lock(mutex_);
-      stopping_ = true;
-      // Queued calls are not run: their callers get the busy reply now; running ones see
-      // the cancellation at their next poll.
-      for (auto& j : queue_) {
-        j->cancelled = true;
-        try {
-          j->reply.set_value(dispatcher_.busy_reply(*j->call));
-        } catch (...) {
-        }
-      }
-      queue_.clear();
-      for (auto& j : running_) j->cancelled = true;
-    }
-    cv_.notify_all();
-    for (auto& t : threads_)
-      if (t.joinable()) t.join();
-    threads_.clear();
-  }
-
-  /// The reply of a slow call: its result, kBusy when the queue is full, or kTimeLimit.
-  std::string answer(std::shared_ptr<const SlowCall> call) {
-    auto job = std::make_shared<Job>();
-    job->call = std::move(call);
-    job->budget = RequestBudget::from_now(dispatcher_.limits().max_request_time_s, &job->cancelled);
-    std::future<std::string> result = job->reply.get_future();
-    {
-      std::lock_guard lock(mutex_);
-      // Calls abandoned while waiting (their deadline passed) free their place.
-      std::erase_if(queue_, [](const std::shared_ptr<Job>& j) { return j->cancelled.load(); });
-      if (stopping_ || queue_.size() >= max_queued_ + idle_)
-        return dispatcher_.busy_reply(*job->call);
-      queue_.push_back(job);
-    }
-    cv_.notify_one();
-    if (job->budget.deadline == std::chrono::steady_clock::time_point::max()) return result.get();
-    if (result.wait_until(job->budget.deadline) == std::future_status::ready) return result.get();
-    job->cancelled = true;  // nobody waits any more: the worker drops it or stops it
-    return dispatcher_.time_limit_reply(*job->call);
-  }
-
- private:
-  struct Job {
-    std::shared_ptr<const SlowCall> call;
-    std::atomic<bool> cancelled{false};
-    RequestBudget budget;
-    std::promise<std::string> reply;
+/// The reply of a slow call run on the shared worker pool (worker_pool.hpp): its result,
+/// kBusy when the queue is full or the bridge stops, or kTimeLimit once the request's time
+/// is up (the work is then cancelled cooperatively).
+std::string answer_slow(detail::WorkerPool& pool, const Dispatcher& dispatcher,
+                        std::shared_ptr<const SlowCall> call) {
+  auto job = std::make_shared<detail::SlowJob>();
+  job->call = std::move(call);
+  job->deadline = RequestBudget::from_now(dispatcher.limits().max_request_time_s).deadline;
+  auto reply = std::make_shared<std::promise<std::string>>();
+  std::future<std::string> result = reply->get_future();
+  job->done = [reply](Dispatcher::Outcome out) { reply->set_value(std::move(out.reply)); };
+  job->dropped = [reply, &dispatcher, c = job->call] {
+    reply->set_value(dispatcher.busy_reply(*c));
   };
-
-  void work() {
-    std::unique_lock lock(mutex_);
-    for (;;) {
-      ++idle_;
-      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
-      --idle_;
-      if (stopping_) return;
-      std::shared_ptr<Job> job = std::move(queue_.front());
-      queue_.pop_front();
-      running_.push_back(job);
-      lock.unlock();
-      try {
-        job->reply.set_value(dispatcher_.run(*job->call, job->budget).reply);  // never throws
-      } catch (...) {
-        // bad_alloc: the caller's deadline answers
-      }
-      lock.lock();
-      std::erase(running_, job);
-    }
-  }
-
-  const Dispatcher& dispatcher_;
-  const std::size_t max_queued_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<std::shared_ptr<Job>> queue_;
-  std::vector<std::shared_ptr<Job>> running_;
-  std::vector<std::thread> threads_;
-  std::size_t idle_ = 0;
-  bool stopping_ = false;
-};
+  if (!pool.submit(job)) return dispatcher.busy_reply(*job->call);
+  if (job->deadline == std::chrono::steady_clock::time_point::max()) return result.get();
+  if (result.wait_until(job->deadline) == std::future_status::ready) return result.get();
+  job->cancelled = true;  // nobody waits any more: the worker drops it or stops it
+  return dispatcher.time_limit_reply(*job->call);
+}
 
 /// A request path to a file under `root`, or nullopt when it leaves it ("..", a backslash, a
 /// NUL, or a symbolic link out of the directory). "" and ".../" mean index.html.
@@ -222,7 +151,7 @@ struct HttpBridge::Impl {
   std::thread thread;
   std::atomic<bool> started{false};
   std::atomic<bool> ended{false};  // the serving loop has returned
-  SlowPool pool;
+  detail::WorkerPool pool;
 
   /// The token rule: true, or false with the 401 reply set.
   bool authorized(const httplib::Request& req, httplib::Response& res) const {
@@ -250,7 +179,8 @@ struct HttpBridge::Impl {
     Dispatcher::Session session;
     session.authenticated = !options.token.empty();  // the header replaced hello
     Dispatcher::Prepared p = dispatcher.prepare(body, session);
-    std::string reply = p.slow ? pool.answer(std::move(p.slow)) : std::move(p.outcome.reply);
+    std::string reply =
+        p.slow ? answer_slow(pool, dispatcher, std::move(p.slow)) : std::move(p.outcome.reply);
     res.set_content(std::move(reply), "application/json");
   }
 
