@@ -239,15 +239,21 @@ TEST(CityMission, AcrossTilesEveryAnswerIsTheOwningTilesAtTheProjPosition) {
 // (TimeModel::Static), and plan() evaluates the path at the times the vehicle is there. Truth:
 // each waypoint's sunlit from the atlas unit the test picks itself for its time, opened here
 // from the unit's file, at the PROJ position in the owning tile.
+/// The south-west and north-east tiles (smallest and largest corner easting + northing).
+std::pair<std::size_t, std::size_t> corner_tiles(const mapping::CityManifest& m) {
+  std::size_t sw = 0, ne = 0;
+  for (std::size_t i = 0; i < m.tiles.size(); ++i) {
+    const double c = m.tiles[i].bounds.min().sum();
+    if (c < m.tiles[sw].bounds.min().sum()) sw = i;
+    if (c > m.tiles[ne].bounds.min().sum()) ne = i;
+  }
+  return {sw, ne};
+}
+
 TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
   const auto& f = city_atlas_fixture();
   const auto city = open_city(f);
-  std::size_t sw = 0, ne = 0;
-  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
-    const auto& c = f.manifest.tiles[i].bounds.min();
-    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
-    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
-  }
+  const auto [sw, ne] = corner_tiles(f.manifest);
   const CityMissionEnvironment env(city, sw);
   const auto to_frame = [&](std::size_t t) {
     const auto& tile = f.manifest.tiles[t];
@@ -328,12 +334,7 @@ TEST(CityMission, ScenarioAcrossTilesPlansInTheStartTilesFrame) {
   const auto& f = city_atlas_fixture();
   helio::test::TempDir dir("helio_city_mission_");
   // From the south-west tile's centre to the north-east tile's, 150 m of margin.
-  std::size_t sw = 0, ne = 0;
-  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
-    const auto& c = f.manifest.tiles[i].bounds.min();
-    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
-    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
-  }
+  const auto [sw, ne] = corner_tiles(f.manifest);
   ASSERT_NE(sw, ne);
   const nlohmann::json city{
       {"city", f.city.string()}, {"atlas", f.atlas.string()}, {"margin_m", 150}};
@@ -422,12 +423,7 @@ class CityServerPlan : public ::testing::Test {
 
 TEST_F(CityServerPlan, AcrossTilesItIsTheScenarioPlanWithItsPathInTheCrs) {
   const auto& f = city_atlas_fixture();
-  std::size_t sw = 0, ne = 0;
-  for (std::size_t i = 0; i < f.manifest.tiles.size(); ++i) {
-    const auto& c = f.manifest.tiles[i].bounds.min();
-    if (c.sum() < f.manifest.tiles[sw].bounds.min().sum()) sw = i;
-    if (c.sum() > f.manifest.tiles[ne].bounds.min().sum()) ne = i;
-  }
+  const auto [sw, ne] = corner_tiles(f.manifest);
   ASSERT_NE(sw, ne);
   const auto& ts = f.manifest.tiles[sw];
   const nlohmann::json start = crs_at(ts, 10, 10, 30),
