@@ -234,11 +234,6 @@ TEST(CityMission, AcrossTilesEveryAnswerIsTheOwningTilesAtTheProjPosition) {
   EXPECT_GT(occupied, 20u);
 }
 
-// A long flight (about 20 minutes at 1 m/s) across the city, departing 10:50, ten minutes
-// before the atlas's second unit takes over (11:00): the search freezes the sun at departure
-// (TimeModel::Static), and plan() evaluates the path at the times the vehicle is there. Truth:
-// each waypoint's sunlit from the atlas unit the test picks itself for its time, opened here
-// from the unit's file, at the PROJ position in the owning tile.
 /// The south-west and north-east tiles (smallest and largest corner easting + northing).
 std::pair<std::size_t, std::size_t> corner_tiles(const mapping::CityManifest& m) {
   std::size_t sw = 0, ne = 0;
@@ -250,6 +245,11 @@ std::pair<std::size_t, std::size_t> corner_tiles(const mapping::CityManifest& m)
   return {sw, ne};
 }
 
+// A long flight (about 20 minutes at 1 m/s) across the city, departing 10:50, ten minutes
+// before the atlas's second unit takes over (11:00): the search freezes the sun at departure
+// (TimeModel::Static), and plan() evaluates the path at the times the vehicle is there. Truth:
+// each waypoint's sunlit from the atlas unit the test picks itself for its time, opened here
+// from the unit's file, at the PROJ position in the owning tile.
 TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
   const auto& f = city_atlas_fixture();
   const auto city = open_city(f);
