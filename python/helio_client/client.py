@@ -398,7 +398,10 @@ class Client:
         ``scenario`` is a mission scenario (docs/scenarios.md) without its world: ``name``,
         ``vehicle``, ``planning``, ``mission``, ``privacy``. ``mission.departure`` may be an
         aware datetime. Every planner outcome is a result (``status``); errors are for a
-        malformed scenario (InvalidParamsError naming the field) or the time limit.
+        malformed scenario (InvalidParamsError naming the field) or the time limit. On a
+        city, start and goal are ``{"crs": [e, n, h]}`` or ``{"lat", "lon", "h"}``, the band is
+        in the same heights, ``margin_m`` (default 200) grows the search box, and the path
+        comes back in the city's CRS with ``frame`` set (docs/protocol.md, "plan on a city").
         """
         params = dict(scenario)
         mission = params.get("mission")

@@ -334,6 +334,9 @@ class PlanResult:
     departure: str
     path: list  # of PathPoint
     summary: PlanSummary
+    #: On a city: {"crs": ..., "tile": ...}, the tile whose frame the search ran in (the path
+    #: is in the city's CRS). None on a bundle.
+    frame: Optional[dict] = None
     raw: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -351,5 +354,6 @@ class PlanResult:
             j["departure"],
             [PathPoint.from_json(p) for p in j["path"]],
             PlanSummary.from_json(j["summary"]),
+            frame=j.get("frame"),
             raw=j,
         )
