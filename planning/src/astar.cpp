@@ -27,6 +27,9 @@ inline double path_cells(std::uint32_t n0, std::uint32_t n1, std::uint32_t n2) {
 using MoveCounts = std::array<std::uint32_t, 3>;
 
 constexpr std::uint32_t kAllMoves = (1u << 26) - 1;
+/// Set in a node's dirs once it has been expanded with pruned successors: only such a node
+/// can owe successors to a way in found after its expansion.
+constexpr std::uint32_t kPrunedBit = 1u << 31;
 
 /// The 26 moves as the inner loop reads them, for one lattice.
 struct MoveTable {
@@ -104,11 +107,13 @@ std::vector<std::uint32_t> trace_back(std::uint32_t s, std::uint32_t goal,
   return nodes;
 }
 
-/// A queue entry: f and g in cells, the node.
+/// A queue entry: f and g in cells, the node, and for a re-expansion of a closed node the
+/// incoming moves whose canonical successors are still to be generated (0: an expansion).
 struct Entry {
   double f;
   double g;
   std::uint32_t v;
+  std::uint32_t redo = 0;
 };
 
 /// Heap order on (f, g): a below b when a comes out later. A function object, so that the
@@ -119,14 +124,26 @@ struct Later {
   }
 };
 
+/// Deeper-first heap order on (f, g): among equal f the larger g comes out first. At equal f
+/// the nodes nearer the goal go first, so in open space the search dives along one optimal
+/// path instead of expanding every node of the region of optimal paths (all of equal f under
+/// the octile heuristic) before the goal, which is the last of them in (f, g) order.
+struct DeeperLater {
+  bool operator()(const Entry& a, const Entry& b) const {
+    return a.f > b.f || (a.f == b.f && a.g < b.g);
+  }
+};
+
 class BinaryQueue {
  public:
   bool empty() const { return q_.empty(); }
-  void push(double f, double g, std::uint32_t v) { q_.push(Entry{f, g, v}); }
-  std::uint32_t pop() {
-    const std::uint32_t v = q_.top().v;
+  void push(double f, double g, std::uint32_t v, std::uint32_t redo = 0) {
+    q_.push(Entry{f, g, v, redo});
+  }
+  Entry pop() {
+    const Entry e = q_.top();
     q_.pop();
-    return v;
+    return e;
   }
 
  private:
@@ -136,13 +153,13 @@ class BinaryQueue {
 class RadixQueue {
  public:
   bool empty() const { return h_.empty(); }
-  void push(double f, double, std::uint32_t v) {
+  void push(double f, double, std::uint32_t v, std::uint32_t = 0) {
     // A consistent heuristic makes f monotone up to rounding; clamp ulp-level violations.
     std::uint64_t k = monotone_key(f);
     if (k < h_.last()) k = h_.last();
     h_.push(k, v);
   }
-  std::uint32_t pop() { return h_.pop().second; }
+  Entry pop() { return Entry{0, 0, h_.pop().second}; }  // never a re-expansion (no pruning)
 
  private:
   RadixHeap<std::uint32_t> h_;
@@ -165,30 +182,30 @@ class BucketQueue {
     mask_ = buckets_.size() - 1;
   }
   bool empty() const { return size_ == 0; }
-  void push(double f, double g, std::uint32_t v) {
+  void push(double f, double g, std::uint32_t v, std::uint32_t redo = 0) {
     std::int64_t b = static_cast<std::int64_t>(f * inv_width_);
     if (size_ == 0 && current_.empty()) cur_ = b;  // first push, or restart after draining
     if (b <= cur_) {
-      current_.push_back(Entry{f, g, v});
-      std::push_heap(current_.begin(), current_.end(), Later{});
+      current_.push_back(Entry{f, g, v, redo});
+      std::push_heap(current_.begin(), current_.end(), DeeperLater{});
     } else {
-      buckets_[static_cast<std::size_t>(b) & mask_].push_back(Entry{f, g, v});
+      buckets_[static_cast<std::size_t>(b) & mask_].push_back(Entry{f, g, v, redo});
     }
     ++size_;
   }
-  std::uint32_t pop() {
+  Entry pop() {
     while (current_.empty()) {
       ++cur_;
       auto& next = buckets_[static_cast<std::size_t>(cur_) & mask_];
       if (next.empty()) continue;
       current_.swap(next);
-      std::make_heap(current_.begin(), current_.end(), Later{});
+      std::make_heap(current_.begin(), current_.end(), DeeperLater{});
     }
-    std::pop_heap(current_.begin(), current_.end(), Later{});
-    const std::uint32_t v = current_.back().v;
+    std::pop_heap(current_.begin(), current_.end(), DeeperLater{});
+    const Entry e = current_.back();
     current_.pop_back();
     --size_;
-    return v;
+    return e;
   }
 
  private:
@@ -270,8 +287,10 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
     q.push(octile_f(counts[s], gc.x() - sc.x(), gc.y() - sc.y(), gc.z() - sc.z(), w), 0.0, s);
   }
   while (!q.empty()) {
-    const std::uint32_t u = q.pop();
-    if (state[u] == closed) continue;  // a stale queue entry (the node was improved later)
+    const Entry e = q.pop();
+    const std::uint32_t u = e.v;
+    // A stale queue entry (the node was improved later), unless a re-expansion (below).
+    if (state[u] == closed && !e.redo) continue;
     // The 26 neighbours lie in 9 rows (dy, dz) of the flat arrays, far apart in memory: start
     // loading those cache lines now rather than miss on each neighbour in turn.
     for (std::int64_t row : mt.row_offsets) {
@@ -293,7 +312,14 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
     const int uz = static_cast<int>(u / nx / ny);
     const int gx = gc.x() - ux, gy = gc.y() - uy, gz = gc.z() - uz;
     std::uint32_t mask = lat_.move_mask(ux, uy, uz);
-    if (prune_ && mask == kAllMoves && dirs[u] != 0) mask = canonical_successors(dirs[u], mt);
+    if (e.redo) {
+      // Near obstacles the first expansion generated every successor already.
+      if (mask != kAllMoves) continue;
+      mask = e.redo;
+    } else if (prune_ && mask == kAllMoves && dirs[u] != 0) {
+      mask = canonical_successors(dirs[u], mt);
+      dirs[u] |= kPrunedBit;
+    }
     out.generated += static_cast<std::size_t>(std::popcount(mask));
     // Relax each successor v = u + move m; equal move counts record another optimal way in.
     while (mask) {
@@ -301,9 +327,22 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
       mask &= mask - 1;
       const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + mt.off[m]);
       const std::uint8_t sv = state[v];
-      if (sv == closed) continue;
+      if (sv == closed && !prune_) continue;
       MoveCounts nv = nu;
       ++nv[static_cast<std::size_t>(mt.kind[m])];
+      if (sv == closed) {
+        // The bucket queue pops deeper-first among equal f, so v may have been expanded
+        // before this equally short way in was known. The pruning needs every optimal way
+        // in: queue a re-expansion of v for the canonical successors that move m adds.
+        if ((dirs[v] & kPrunedBit) && nv == counts[v] && !(dirs[v] & (1u << m))) {
+          const std::uint32_t added = mt.within[m] & ~canonical_successors(dirs[v] & kAllMoves, mt);
+          dirs[v] |= 1u << m;
+          if (added)
+            q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w),
+                   path_cells(nv[0], nv[1], nv[2]), v, added);
+        }
+        continue;
+      }
       const double ng = path_cells(nv[0], nv[1], nv[2]);
       if (sv == open) {
         if (nv == counts[v]) {  // an equally short way in (exact: same move counts)

@@ -42,10 +42,19 @@ struct GridPath {
 /// Any other two-move step p -> u -> n inside the free cube is either longer than a path from
 /// p to n through the cube or equally long with a more diagonal first move, and repeatedly
 /// putting the more diagonal move first ends in a path of the same length that the pruned
-/// search generates. Near obstacles every successor is generated. That argument needs the
-/// node's full set of optimal incoming moves when it is expanded: equal lengths are detected
-/// exactly (move counts) and the queue pops in (f, g) order, so every optimal predecessor
-/// (smaller g, f no larger) is expanded first. Tested against Dijkstra without pruning.
+/// search generates. Near obstacles every successor is generated. That argument needs every
+/// optimal incoming move of a node to have its canonical successors generated: equal lengths
+/// are detected exactly (move counts), and since the bucket queue pops deeper-first among
+/// equal f (below), a node may be expanded before an equally short way in is found; that way
+/// in then queues a re-expansion of the node for the successors it adds. Tested against
+/// Dijkstra without pruning.
+///
+/// Tie order: the bucket queue pops equal f larger g first. Under the octile heuristic every
+/// node of the region of optimal paths between two points in open space has the same f, and
+/// the goal has the largest g among them, so a smaller-g-first order expands that whole region
+/// before the goal; deeper-first dives along one optimal path (bench_bigmap: 4x fewer
+/// expansions on the city-like map). The binary heap keeps the (f, smaller g) order of the
+/// textbook baseline.
 class ShortestPathSearch {
  public:
   explicit ShortestPathSearch(const Lattice& lattice);
