@@ -261,8 +261,11 @@ function setupClicks() {
   }
 }
 
+const isCity = () => hook.info?.bundle?.kind === 'city';
+
 function pickEndpoint(e) {
-  // Heights in the panel are above the scene's base (a city: reference_offset's height).
+  // Heights in the panel are above the scene's base (a city: reference_offset's height). The
+  // point is a server point: the view point plus the offset (a city's CRS metres).
   const z = Number($('plan-z').value) + view.offset[2];
   const p = view.pointAtHeight(e.clientX, e.clientY, z);
   if (!p) return;
@@ -273,7 +276,7 @@ function pickEndpoint(e) {
   $('pick-goal').classList.toggle('active', picking === 'goal');
   planLayer.showEndpoints(plan.start, plan.goal);
   const f = (p) => (p ? `(${p.map((v) => v.toFixed(1)).join(', ')})` : '-');
-  $('plan-points').textContent = `start ${f(plan.start)}, goal ${f(plan.goal)}`;
+  $('plan-points').textContent = `${isCity() ? `${hook.info.bundle.crs}: ` : ''}start ${f(plan.start)}, goal ${f(plan.goal)}`;
 }
 
 async function runPlan() {
@@ -282,8 +285,14 @@ async function runPlan() {
     planner: $('planner').value, departure: $('departure').value,
     zMin: Number($('plan-z').value) + view.offset[2],
     zMax: Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2],
-    resolution: Number($('plan-res').value), start: plan.start, goal: plan.goal,
+    resolution: Number($('plan-res').value), start: plan.start, goal: plan.goal, city: isCity(),
   });
+  await sendPlan(p);
+}
+
+// Sends a `plan` request and shows its result or error (also the tests' way to send one the
+// panel cannot make).
+async function sendPlan(p) {
   $('plan-summary').textContent = 'planning...';
   hook.planError = null;
   try {
@@ -396,6 +405,8 @@ Object.assign(hook, {
   },
   project: (p) => view.project(p),
   updateShadows,
+  sendPlan,
+  planVisible: (on) => { planLayer.group.visible = on; view.requestRender(); },
 });
 
 main();

@@ -15,13 +15,25 @@ export const VEHICLE = {
   battery_capacity_j: 3000, battery_min_j: 300, solar_source: 'constant',
 };
 
-export function planParams({ planner, departure, zMin, zMax, resolution, start, goal }) {
-  return {
+// A city plans in the frame of one tile, over the box of start and goal grown by this much
+// horizontally (docs/protocol.md, plan): room to go round the buildings between them.
+export const CITY_MARGIN_M = 150;
+
+// Points and band are server coordinates: a bundle's local metres, or on a city (`city` true)
+// CRS easting, northing and height, sent as {"crs": [e, n, h]} (a city refuses local [x, y, z]).
+export function planParams({ planner, departure, zMin, zMax, resolution, start, goal, city = false }) {
+  const p = {
     name: 'viewer plan',
     vehicle: { ...VEHICLE, z_min_m: zMin, z_max_m: zMax },
     planning: { planner, resolution_m: resolution },
     mission: { start, goal, departure },
   };
+  if (city) {
+    p.mission.start = { crs: start };
+    p.mission.goal = { crs: goal };
+    p.margin_m = CITY_MARGIN_M;
+  }
+  return p;
 }
 
 // Red at the battery floor, orange half way, green at capacity.
@@ -88,7 +100,8 @@ export class PlanLayer {
   }
 
   // Draws a plan result's path: a 5 m wide band with per-vertex battery colours, and a dot at
-  // the middle of every leg, yellow when it starts sunlit, violet when shaded.
+  // the middle of every leg, yellow when it starts sunlit, violet when shaded. Positions are
+  // server coordinates (a city's: CRS metres), drawn minus the view's offset like the tiles.
   showPath(result, vehicle) {
     this.clear(this.group);
     const path = result.path || [];
@@ -131,5 +144,7 @@ export function summaryText(result) {
     `in shadow     ${f(s.time_in_shadow_s)} s`,
     `feasible      ${s.feasible === undefined ? '-' : s.feasible ? 'yes' : 'no'}`,
     `planning      ${f(s.planning_time_ms, 0)} ms`,
+    // A city's result: the CRS of its positions and the tile whose frame the search ran in.
+    ...(result.frame ? [`frame         ${result.frame.crs}, tile ${result.frame.tile}`] : []),
   ].join('\n');
 }
