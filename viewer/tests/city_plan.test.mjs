@@ -1,9 +1,10 @@
 // Planning on a city of tiles (`helio serve CITY --atlas ATLASDIR --http`): two clicks in two
 // different tiles and *Plan* send CRS points ({"crs": [e, n, h]}), the band in CRS heights and
 // margin_m; the path the page gets and draws is the one the server returns for the same request
-// sent by this test, and, checked without the server's plan code, every vertex is free by the
-// server's `occupancy`, the ends are at the clicked points, the summary's length is the CRS
-// path's. A local [x, y, z] start is refused (-32602) and the message shown.
+// sent by this test, and, checked without the server's plan code, its vertices and the points
+// along its legs are free by the server's `occupancy` while the straight line is not, the ends
+// are at the clicked points, the summary's length is the CRS path's. A local [x, y, z] start is
+// refused (-32602) and the message shown.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { fixturePaths, startServe, screenshotPath, CITY_SLOTS_QUERY } from './fixture.mjs';
@@ -21,12 +22,19 @@ after(async () => { if (v) assert.equal(await v.close(), 0); });
 const ALT = 40, TOP = 60, RES = 8;  // panel heights above reference_offset's height; lattice
 
 async function rpc(method, params) {
-  const res = await fetch(`${v.serve.url}rpc`, { method: 'POST', body: JSON.stringify({ id: 1, method, params }) });
+  const res = await fetch(`${v.serve.url}rpc`, {
+    method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ id: 1, method, params }),
+  });
   return res.json();
 }
 
 const tileOf = (p) => list.tiles.find((t) => p[0] >= t.min[0] && p[0] < t.max[0] && p[1] >= t.min[1] && p[1] < t.max[1])?.id;
 const dist = (a, b) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+// Points every metre or less from a to b, a included.
+const line = (a, b) => {
+  const m = Math.max(1, Math.ceil(dist(a, b)));
+  return Array.from({ length: m }, (_, k) => a.map((c, j) => c + (b[j] - c) * k / m));
+};
 
 async function clickAt(page, p) {
   const px = await page.evaluate((q) => window.helio.project(q), p);
@@ -82,8 +90,9 @@ async function checkDrawn(page, path) {
 }
 
 for (const [planner, start, goal] of [
-  ['astar', [391250, 5817700], [391800, 5817800]],
-  ['energy_optimal', [391300, 5817650], [391750, 5817850]],
+  // Both lines pass a tower near (391655, 5817930) that reaches above the band's floor.
+  ['astar', [391300, 5817930], [391900, 5817930]],
+  ['energy_optimal', [391250, 5817915], [391850, 5817945]],
 ]) {
   test(`a city: two clicks in two tiles and ${planner} give the server's CRS path, drawn`, async () => {
     const { page, errors } = v;
@@ -106,17 +115,19 @@ for (const [planner, start, goal] of [
     const got = await page.evaluate(() => window.helio.lastPlan);
     await page.screenshot({ path: screenshotPath(planner === 'astar' ? 'city_plan' : `city_plan_${planner}`) });
 
-    // The request: CRS points where the clicks were aimed (a pixel of this view is about 2 m),
-    // at the panel's altitude above reference_offset's height; the band in the same heights.
+    // The request: CRS points where the clicks were aimed (a pixel of this view is about 2 m);
+    // the band the panel's heights above reference_offset's height, in the same CRS heights,
+    // and the points inside it, lifted off its floor by less than 0.5 m (the Earth's curvature
+    // in the frame tile, plan.js).
     const p = req.params;
     assert.equal(p.planning.planner, planner);
+    assert.equal(p.vehicle.z_min_m, h);
+    assert.equal(p.vehicle.z_max_m, off[2] + TOP);
     const clicked = [p.mission.start.crs, p.mission.goal.crs];
     for (const [a, b] of [[clicked[0], start], [clicked[1], goal]]) {
       assert.ok(Array.isArray(a) && Math.hypot(a[0] - b[0], a[1] - b[1]) < 3.0, `clicked ${a}, aimed at ${b}`);
-      assert.equal(a[2], h);
+      assert.ok(a[2] > h && a[2] < h + 0.5, `clicked at height ${a[2]}, band from ${h}`);
     }
-    assert.equal(p.vehicle.z_min_m, h);
-    assert.equal(p.vehicle.z_max_m, off[2] + TOP);
     assert.equal(p.margin_m, 150);
     assert.equal(got.status, 'found', got.reason);
     assert.ok(got.path.length >= 2);
@@ -132,8 +143,17 @@ for (const [planner, start, goal] of [
       assert.equal(g.sunlit, w.sunlit, `sunlit at vertex ${i}`);
     });
     assert.deepEqual(got.frame, want.result.frame);
+    if (planner === 'astar') {
+      // Why the lift: with both points on the band's floor, the one farther from the frame
+      // tile's origin (the goal here) is below the band in the frame.
+      const floor = { ...p, mission: { ...p.mission, start: { crs: [...clicked[0].slice(0, 2), h] }, goal: { crs: [...clicked[1].slice(0, 2), h] } } };
+      const r = (await rpc('plan', floor)).result;
+      assert.equal(r?.status, 'goal_occupied', r?.reason);
+      assert.ok(/altitude band/.test(r.reason), r.reason);
+    }
     assert.equal(got.frame.crs, list.crs);
-    assert.ok(list.tiles.some((t) => t.id === got.frame.tile), `frame tile ${got.frame.tile}`);
+    // The frame is the start's tile (the page's curvature lift assumes its origin there).
+    assert.equal(got.frame.tile, tileOf(start));
 
     // Independent of the plan code: every vertex is free by `occupancy` at its CRS point, the
     // ends are within a lattice spacing of the clicked points, the path goes from one tile to
@@ -141,6 +161,14 @@ for (const [planner, start, goal] of [
     const pos = got.path.map((q) => q.position);
     const occ = await rpc('occupancy', { points: pos });
     occ.result.occupancy.forEach((o, i) => assert.equal(o, 'free', `vertex ${i} at ${pos[i]}`));
+    // So are the points every metre along its legs, while the straight line between the
+    // clicked points meets a building: the path goes round it.
+    const along = [];
+    for (let i = 0; i + 1 < pos.length; i++) along.push(...line(pos[i], pos[i + 1]));
+    const occAlong = (await rpc('occupancy', { points: along })).result.occupancy;
+    occAlong.forEach((o, i) => assert.equal(o, 'free', `${along[i]} on the path`));
+    const direct = (await rpc('occupancy', { points: line(clicked[0], clicked[1]) })).result.occupancy;
+    assert.ok(direct.some((o) => o === 'occupied'), 'the straight line from start to goal is free');
     assert.ok(dist(pos[0], clicked[0]) <= RES, `first vertex ${pos[0]}, clicked ${clicked[0]}`);
     assert.ok(dist(pos.at(-1), clicked[1]) <= RES, `last vertex ${pos.at(-1)}, clicked ${clicked[1]}`);
     assert.equal(tileOf(pos[0]), tileOf(start));
