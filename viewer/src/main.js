@@ -6,7 +6,7 @@ import { Rpc, tokenFromFragment } from './rpc.js';
 import { SceneView, viewBoxFromThree } from './scene.js';
 import { TileLoader } from './tiles.js';
 import { GroundLayer, makeGrid, gridPoints, batch, shadowColor, sunHoursColor } from './shadows.js';
-import { PLANNERS, PlanLayer, planParams, summaryText } from './plan.js';
+import { PLANNERS, PlanLayer, planParams, summaryText, curvatureLift } from './plan.js';
 import { ReplayLayer, MODE_COLORS } from './replay.js';
 import { isoWithOffset, localDay, parseIso, parseOffset } from './time.js';
 
@@ -29,6 +29,7 @@ const view = new SceneView($('canvas'));
 const ground = new GroundLayer(view);
 const planLayer = new PlanLayer(view);
 let tileLoader = null;
+let tileSize = 0;  // a city's tile side, m
 let replayLayer = null;
 
 function status(text) { $('status').textContent = text; }
@@ -74,6 +75,7 @@ async function loadScene(info) {
   if (b?.kind === 'city') {
     const list = await rpc.get('api/tiles');
     view.offset = list.reference_offset;
+    tileSize = list.tile_size_m ?? 1000;
     tileLoader = new TileLoader(view, rpc, list);
     view.extendBox(tileLoader.viewBox());
     if (tileLoader.tiles.length) view.focus = tileLoader.busiestBox(list.tile_size_m ?? 500).intersect(view.box);
@@ -261,8 +263,11 @@ function setupClicks() {
   }
 }
 
+const isCity = () => hook.info?.bundle?.kind === 'city';
+
 function pickEndpoint(e) {
-  // Heights in the panel are above the scene's base (a city: reference_offset's height).
+  // Heights in the panel are above the scene's base (a city: reference_offset's height). The
+  // point is a server point: the view point plus the offset (a city's CRS metres).
   const z = Number($('plan-z').value) + view.offset[2];
   const p = view.pointAtHeight(e.clientX, e.clientY, z);
   if (!p) return;
@@ -273,17 +278,33 @@ function pickEndpoint(e) {
   $('pick-goal').classList.toggle('active', picking === 'goal');
   planLayer.showEndpoints(plan.start, plan.goal);
   const f = (p) => (p ? `(${p.map((v) => v.toFixed(1)).join(', ')})` : '-');
-  $('plan-points').textContent = `start ${f(plan.start)}, goal ${f(plan.goal)}`;
+  $('plan-points').textContent = `${isCity() ? `${hook.info.bundle.crs}: ` : ''}start ${f(plan.start)}, goal ${f(plan.goal)}`;
 }
 
 async function runPlan() {
   if (!plan.start || !plan.goal) { $('plan-summary').textContent = 'pick a start and a goal first'; return; }
+  // The band in the points' heights: above the scene's base, plus its height (a city: CRS).
+  const zMin = Number($('plan-z').value) + view.offset[2];
+  let zMax = Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2];
+  let { start, goal } = plan;
+  if (isCity()) {
+    // Start and goal lifted into the band by the Earth's curvature in the frame tile (plan.js).
+    const lift = curvatureLift(start, goal, tileSize);
+    const z = zMin + lift;
+    start = [start[0], start[1], z];
+    goal = [goal[0], goal[1], z];
+    zMax = Math.max(zMax, zMin + 2 * lift);
+  }
   const p = planParams({
-    planner: $('planner').value, departure: $('departure').value,
-    zMin: Number($('plan-z').value) + view.offset[2],
-    zMax: Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2],
-    resolution: Number($('plan-res').value), start: plan.start, goal: plan.goal,
+    planner: $('planner').value, departure: $('departure').value, zMin, zMax,
+    resolution: Number($('plan-res').value), start, goal, city: isCity(),
   });
+  await sendPlan(p);
+}
+
+// Sends a `plan` request and shows its result or error (also the tests' way to send one the
+// panel cannot make).
+async function sendPlan(p) {
   $('plan-summary').textContent = 'planning...';
   hook.planError = null;
   try {
@@ -396,6 +417,8 @@ Object.assign(hook, {
   },
   project: (p) => view.project(p),
   updateShadows,
+  sendPlan,
+  planVisible: (on) => { planLayer.group.visible = on; view.requestRender(); },
 });
 
 main();

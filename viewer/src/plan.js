@@ -15,13 +15,38 @@ export const VEHICLE = {
   battery_capacity_j: 3000, battery_min_j: 300, solar_source: 'constant',
 };
 
-export function planParams({ planner, departure, zMin, zMax, resolution, start, goal }) {
-  return {
+// A city plans in the frame of one tile, over the box of start and goal grown by this much
+// horizontally (docs/protocol.md, plan): room to go round the buildings between them.
+export const CITY_MARGIN_M = 150;
+
+// On a city the server plans in the flat (east-north-up) frame of the start's tile and takes
+// the band into that frame at the mission's midpoint (docs/protocol.md, "plan on a city"). A
+// point at a constant height lies d^2 / 2R below the frame's plane at a distance d from its
+// origin, so a start or goal on the band's edge can fall out of the band at one end. The page
+// lifts them into the band by a bound on that drift: with the origin in the start's tile (of
+// diagonal D) and a mission of horizontal length L, |d^2 - d_mid^2| <= L (L/2 + D) + L^2/4. R is
+// taken small (6300 km) and 2 cm added for the frame's fits to the CRS; rounded up to 0.1 m.
+export function curvatureLift(start, goal, tileSize) {
+  const L = Math.hypot(goal[0] - start[0], goal[1] - start[1]), D = Math.SQRT2 * tileSize;
+  const drift = (L * (L / 2 + D) + L * L / 4) / (2 * 6.3e6) + 0.02;
+  return Math.ceil(drift * 10) / 10;
+}
+
+// Points and band are server coordinates: a bundle's local metres, or on a city (`city` true)
+// CRS easting, northing and height, sent as {"crs": [e, n, h]} (a city refuses local [x, y, z]).
+export function planParams({ planner, departure, zMin, zMax, resolution, start, goal, city = false }) {
+  const p = {
     name: 'viewer plan',
     vehicle: { ...VEHICLE, z_min_m: zMin, z_max_m: zMax },
     planning: { planner, resolution_m: resolution },
     mission: { start, goal, departure },
   };
+  if (city) {
+    p.mission.start = { crs: start };
+    p.mission.goal = { crs: goal };
+    p.margin_m = CITY_MARGIN_M;
+  }
+  return p;
 }
 
 // Red at the battery floor, orange half way, green at capacity.
@@ -88,7 +113,8 @@ export class PlanLayer {
   }
 
   // Draws a plan result's path: a 5 m wide band with per-vertex battery colours, and a dot at
-  // the middle of every leg, yellow when it starts sunlit, violet when shaded.
+  // the middle of every leg, yellow when it starts sunlit, violet when shaded. Positions are
+  // server coordinates (a city's: CRS metres), drawn minus the view's offset like the tiles.
   showPath(result, vehicle) {
     this.clear(this.group);
     const path = result.path || [];
@@ -131,5 +157,7 @@ export function summaryText(result) {
     `in shadow     ${f(s.time_in_shadow_s)} s`,
     `feasible      ${s.feasible === undefined ? '-' : s.feasible ? 'yes' : 'no'}`,
     `planning      ${f(s.planning_time_ms, 0)} ms`,
+    // A city's result: the CRS of its positions and the tile whose frame the search ran in.
+    ...(result.frame ? [`frame         ${result.frame.crs}, tile ${result.frame.tile}`] : []),
   ].join('\n');
 }
