@@ -30,7 +30,7 @@ if(HELIO_BUILD_TESTS)
            COMMAND ${HELIO_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/tests/fixture.mjs setup)
   set_tests_properties(viewer_fixture PROPERTIES FIXTURES_SETUP viewer_world LABELS browser
                        TIMEOUT 180 ENVIRONMENT "${helio_viewer_env}")
-  foreach(name load shadows plan replay city)
+  foreach(name load shadows plan replay city cesium)
     add_test(NAME viewer_browser_${name}
              COMMAND ${HELIO_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/tests/${name}.test.mjs
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})

@@ -56,3 +56,20 @@ export async function slideTo(page, id, value) {
   await page.keyboard.press('Home');
   for (let k = 0; k < value; k++) await page.keyboard.press('ArrowRight');
 }
+
+// Any page at `url` (not the viewer: e.g. tests/cesium/), with every console error, page error
+// and failed request collected, and every requested URL; resolves once `ready` (a function run
+// in the page) returns true.
+export async function openPage(browser, url, ready, { width = 1200, height = 700, timeout = 60000 } = {}) {
+  const context = await browser.newContext({ viewport: { width, height } });
+  const page = await context.newPage();
+  const errors = [];
+  const requests = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(`console: ${m.text()} [${m.location().url}]`); });
+  page.on('pageerror', (e) => errors.push(`pageerror: ${e.message}`));
+  page.on('requestfailed', (r) => errors.push(`requestfailed: ${r.url()} ${r.failure()?.errorText}`));
+  page.on('request', (r) => requests.push(r.url()));
+  await page.goto(url);
+  await page.waitForFunction(ready, null, { timeout });
+  return { context, page, errors, requests };
+}

@@ -1,0 +1,118 @@
+// CesiumJS loading a Helio 3D Tiles tileset, driven by viewer/tests/cesium.test.mjs through
+// window.cesiumTest. The test asserts; this only loads, counts, picks and reads pixels.
+const Cesium = window.Cesium;
+const t = { state: 'loading', error: null, version: Cesium.VERSION };
+window.cesiumTest = t;
+
+try {
+  // Everything off that would fetch from Cesium ion or another server: imagery, terrain
+  // (the default is the plain WGS 84 ellipsoid), geocoder, and the widgets that offer them.
+  t.viewer = new Cesium.Viewer('cesium', {
+    baseLayer: false, baseLayerPicker: false, geocoder: false, homeButton: false,
+    sceneModePicker: false, navigationHelpButton: false, animation: false, timeline: false,
+    fullscreenButton: false, infoBox: false, selectionIndicator: false,
+    // Kept so the test can read the frame back after Cesium has drawn it.
+    contextOptions: { webgl: { preserveDrawingBuffer: true } },
+    // Frames only when something changed (tiles arriving, the camera): software WebGL drawing
+    // 60 frames a second would take the CPU the test's two cores need.
+    requestRenderMode: true, maximumRenderTimeChange: Infinity,
+  });
+  t.viewer.scene.globe.baseColor = Cesium.Color.DARKSLATEGRAY;
+  t.state = 'ready';
+} catch (e) {
+  t.state = 'error';
+  t.error = String(e && e.stack || e);
+}
+
+// Loads the tileset at `url` and flies nowhere: the test sets the view. Counts the tileset's
+// events from the moment it exists.
+t.load = async (url) => {
+  const ev = { loaded: [], failed: [], allTilesLoaded: 0 };
+  const tileset = await Cesium.Cesium3DTileset.fromUrl(url);
+  tileset.tileLoad.addEventListener((tile) => ev.loaded.push(tile.content?.url ?? null));
+  tileset.tileFailed.addEventListener((e) => ev.failed.push({ url: e.url, message: e.message }));
+  tileset.allTilesLoaded.addEventListener(() => { ev.allTilesLoaded++; });
+  t.viewer.scene.primitives.add(tileset);
+  t.tileset = tileset;
+  t.events = ev;
+  return true;
+};
+
+t.remove = () => {
+  t.viewer.scene.primitives.remove(t.tileset);
+  t.tileset = null;
+};
+
+// Everything loaded at the current view: Cesium's own flag, after at least one allTilesLoaded.
+t.settled = () => !!t.tileset && t.tileset.tilesLoaded && t.events.allTilesLoaded > 0;
+
+// The bounding sphere's centre as Cesium's cartographic (degrees, metres above the ellipsoid).
+t.sphereCentre = () => {
+  const c = Cesium.Cartographic.fromCartesian(t.tileset.boundingSphere.center);
+  return { lon: Cesium.Math.toDegrees(c.longitude), lat: Cesium.Math.toDegrees(c.latitude), h: c.height, radius: t.tileset.boundingSphere.radius };
+};
+
+// Looks straight down (north up) from `h` metres above the ellipsoid at lon, lat (degrees).
+t.lookDown = (lon, lat, h) => {
+  t.viewer.camera.setView({
+    destination: Cesium.Cartesian3.fromDegrees(lon, lat, h),
+    orientation: { heading: 0, pitch: -Cesium.Math.PI_OVER_TWO, roll: 0 },
+  });
+};
+
+const PROPS = ['building_id', 'height_m', 'source_height_m', 'parent_id', 'tile'];
+function row(feature) {
+  const r = {};
+  for (const p of PROPS) if (feature.hasProperty(p)) r[p] = feature.getProperty(p);
+  return r;
+}
+
+// Every feature of every loaded content, through content.getFeature(i).
+t.features = () => {
+  const out = [];
+  const visit = (tile) => {
+    const c = tile.content;
+    if (c && c.featuresLength > 0) {
+      for (let i = 0; i < c.featuresLength; i++) out.push({ content: c.url, ...row(c.getFeature(i)) });
+    }
+    for (const child of tile.children) visit(child);
+  };
+  visit(t.tileset.root);
+  return out;
+};
+
+// The point ENU (e, n, u) metres about origin {lat, lon, h} (degrees, metres), placed by
+// Cesium's own east-north-up frame, projected to the canvas; then scene.pick there, and the
+// picked feature's properties with the depth-buffer position Cesium reports, in the same ENU.
+t.pickEnu = (origin, enu) => {
+  const scene = t.viewer.scene;
+  const frame = Cesium.Transforms.eastNorthUpToFixedFrame(Cesium.Cartesian3.fromDegrees(origin.lon, origin.lat, origin.h));
+  const world = Cesium.Matrix4.multiplyByPoint(frame, new Cesium.Cartesian3(...enu), new Cesium.Cartesian3());
+  const px = Cesium.SceneTransforms.worldToWindowCoordinates(scene, world);
+  if (!px) return { px: null };
+  const picked = scene.pick(px);
+  const res = { px: { x: px.x, y: px.y }, feature: picked instanceof Cesium.Cesium3DTileFeature ? row(picked) : null };
+  if (scene.pickPositionSupported) {
+    const p = scene.pickPosition(px);
+    if (p) {
+      const inv = Cesium.Matrix4.inverseTransformation(frame, new Cesium.Matrix4());
+      const q = Cesium.Matrix4.multiplyByPoint(inv, p, new Cesium.Cartesian3());
+      res.position = [q.x, q.y, q.z];
+    }
+  }
+  return res;
+};
+
+// The frame Cesium drew, RGBA rows from the top, as pixels.mjs expects.
+t.readPixels = () => {
+  t.viewer.scene.render();
+  const src = t.viewer.scene.canvas;
+  const c = document.createElement('canvas');
+  c.width = src.width; c.height = src.height;
+  const g = c.getContext('2d');
+  g.drawImage(src, 0, 0);
+  const d = g.getImageData(0, 0, c.width, c.height).data;
+  let s = '';
+  for (let i = 0; i < d.length; i += 0x8000) s += String.fromCharCode.apply(null, d.subarray(i, i + 0x8000));
+  return { width: c.width, height: c.height, base64: btoa(s) };
+};
