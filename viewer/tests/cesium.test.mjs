@@ -6,15 +6,14 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
-import http from 'node:http';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { env, fixturePaths, screenshotPath } from './fixture.mjs';
 import { launch, openPage } from './browser.mjs';
 import { decode, variance } from './pixels.mjs';
+import { serveCesium } from './cesium/serve.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
-const CESIUM_BUILD = path.resolve(here, '../node_modules/cesium/Build/Cesium');
 const fx = fixturePaths();
 const out = { berlin: path.join(fx.work, 'cesium', 'berlin-3dtiles'), city: path.join(fx.work, 'cesium', 'city-3dtiles') };
 
@@ -131,48 +130,21 @@ function contentUris(tileset) {
   return uris;
 }
 
-// ---- A static server for the page, Cesium's Build/Cesium and the two tilesets ----
-
-const MIME = {
-  '.html': 'text/html', '.js': 'text/javascript', '.css': 'text/css', '.json': 'application/json',
-  '.glb': 'model/gltf-binary', '.wasm': 'application/wasm', '.png': 'image/png', '.jpg': 'image/jpeg',
-  '.svg': 'image/svg+xml', '.xml': 'application/xml',
-};
-const ROOTS = { cesium: CESIUM_BUILD, page: path.join(here, 'cesium'), berlin: out.berlin, city: out.city };
-
-function serve() {
-  const server = http.createServer((req, res) => {
-    const url = new URL(req.url, 'http://x');
-    const [, top, ...rest] = decodeURIComponent(url.pathname).split('/');
-    const root = ROOTS[top];
-    const file = root && path.resolve(root, rest.join('/') || 'index.html');
-    if (!file || !file.startsWith(root + path.sep) || !fs.existsSync(file) || !fs.statSync(file).isFile()) {
-      res.writeHead(404, { 'content-type': 'text/plain' });
-      res.end(`not found: ${url.pathname}\n`);
-      return;
-    }
-    res.writeHead(200, { 'content-type': MIME[path.extname(file)] || 'application/octet-stream' });
-    fs.createReadStream(file).pipe(res);
-  });
-  return new Promise((resolve) => server.listen(0, '127.0.0.1', () => resolve(server)));
-}
-
 let server, browser, pg, base;
 
 before(async () => {
-  if (!fs.existsSync(path.join(CESIUM_BUILD, 'Cesium.js'))) {
-    throw new Error(`${CESIUM_BUILD}/Cesium.js is missing: run \`npm ci\` in viewer/ (scripts/install-deps.sh does)`);
-  }
   fs.mkdirSync(path.join(fx.work, 'cesium'), { recursive: true });
   for (const [what, dir] of [[fx.bundle, out.berlin], [fx.city, out.city]]) {
     execFileSync(env.helio(), ['export', what, '--3dtiles', dir], { stdio: ['ignore', 'ignore', 'inherit'] });
   }
-  server = await serve();
+  server = await serveCesium({ berlin: out.berlin, city: out.city });
   base = `http://127.0.0.1:${server.address().port}`;
   browser = await launch();
   pg = await openPage(browser, `${base}/page/`, () => window.cesiumTest && window.cesiumTest.state !== 'loading');
-  const s = await pg.page.evaluate(() => ({ state: window.cesiumTest.state, error: window.cesiumTest.error }));
+  const s = await pg.page.evaluate(() => ({ state: window.cesiumTest.state, error: window.cesiumTest.error, version: window.cesiumTest.version }));
   assert.equal(s.state, 'ready', s.error);
+  // The CesiumJS running is the one package.json pins (docs/gis.md names it).
+  assert.equal(s.version, JSON.parse(fs.readFileSync(path.join(here, '../package.json'), 'utf8')).devDependencies.cesium);
 });
 after(async () => {
   if (browser) await browser.close();
@@ -308,4 +280,30 @@ test('CesiumJS loads the city\'s tileset: one content per tile with buildings, e
   assert.deepEqual(errors, []);
   assert.deepEqual(offsite(), [], 'every request went to the test\'s server');
   console.log(`cesium: city: ${ev.loaded.length} contents, ${feats.length} features, ${n} picks, variance ${variance(frame).toFixed(0)}`);
+});
+
+test('the page serve.mjs prints (?tileset=) flies to the tileset; a click on a roof names the building', async () => {
+  const p = await openPage(browser, `${base}/page/?tileset=/berlin/tileset.json`,
+    () => window.cesiumTest && (window.cesiumTest.shown || window.cesiumTest.state === 'error'));
+  try {
+    const { page, errors } = p;
+    assert.equal(await page.evaluate(() => window.cesiumTest.state), 'ready', await page.evaluate(() => window.cesiumTest.error));
+    await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
+    assert.deepEqual(await page.evaluate(() => window.cesiumTest.events.failed), []);
+    await page.screenshot({ path: screenshotPath('cesium_berlin_zoomto') });
+    // From straight above (no roof hides another), a real mouse click on each of three roofs.
+    const c = offset(origin, bboxCentre[0], bboxCentre[1]);
+    await page.evaluate(([lon, lat, h]) => window.cesiumTest.lookDown(lon, lat, h), [c.lon, c.lat, origin.h + 1000]);
+    await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
+    for (const { building, point } of roofPoints(mesh, 3)) {
+      const { px } = await page.evaluate(([o, q]) => window.cesiumTest.pickEnu(o, q), [origin, point]);
+      await page.mouse.click(px.x, px.y);
+      const text = await page.locator('#info').textContent();
+      assert.equal(text, `${rows[building].id}: ${heights[building].toFixed(2)} m high`);
+    }
+    assert.deepEqual(errors, []);
+    assert.deepEqual(p.requests.filter((u) => !u.startsWith(`${base}/`) && !/^(data|blob):/.test(u)), []);
+  } finally {
+    await p.context.close();
+  }
 });

@@ -24,11 +24,26 @@ try {
   t.error = String(e && e.stack || e);
 }
 
+// Helio's contents carry no NORMAL attribute, and CesiumJS draws a glTF primitive without normals
+// unlit (one flat colour). For a person to see the walls, this shades every face by its
+// screen-space normal against a fixed light from above the viewer's left shoulder (fixed, so
+// the picture does not depend on the clock's sun). Colour only: picking and metadata are Cesium's own.
+const faceted = new Cesium.CustomShader({
+  lightingModel: Cesium.LightingModel.UNLIT,
+  fragmentShaderText: `
+    void fragmentMain(FragmentInput fsInput, inout czm_modelMaterial material) {
+      vec3 p = fsInput.attributes.positionEC;
+      vec3 n = normalize(cross(dFdx(p), dFdy(p)));
+      material.diffuse *= 0.45 + 0.55 * abs(dot(n, normalize(vec3(-0.4, 0.5, 0.75))));
+    }`,
+});
+
 // Loads the tileset at `url` and flies nowhere: the test sets the view. Counts the tileset's
 // events from the moment it exists.
 t.load = async (url) => {
   const ev = { loaded: [], failed: [], allTilesLoaded: 0 };
   const tileset = await Cesium.Cesium3DTileset.fromUrl(url);
+  tileset.customShader = faceted;
   tileset.tileLoad.addEventListener((tile) => ev.loaded.push(tile.content?.url ?? null));
   tileset.tileFailed.addEventListener((e) => ev.failed.push({ url: e.url, message: e.message }));
   tileset.allTilesLoaded.addEventListener(() => { ev.allTilesLoaded++; });
@@ -116,3 +131,20 @@ t.readPixels = () => {
   for (let i = 0; i < d.length; i += 0x8000) s += String.fromCharCode.apply(null, d.subarray(i, i + 0x8000));
   return { width: c.width, height: c.height, base64: btoa(s) };
 };
+
+// A click on a building shows its id and height (a person's use, and the test's real click).
+if (t.state === 'ready') {
+  const info = document.getElementById('info');
+  new Cesium.ScreenSpaceEventHandler(t.viewer.scene.canvas).setInputAction((click) => {
+    const f = t.viewer.scene.pick(click.position);
+    t.picked = f instanceof Cesium.Cesium3DTileFeature ? row(f) : null;
+    info.textContent = t.picked ? `${t.picked.building_id}: ${t.picked.height_m.toFixed(2)} m high` : '';
+  }, Cesium.ScreenSpaceEventType.LEFT_CLICK);
+
+  // ?tileset=URL (cesium/serve.mjs prints such a URL): load it and fly to it.
+  const url = new URLSearchParams(location.search).get('tileset');
+  if (url) {
+    t.load(url).then(() => t.viewer.zoomTo(t.tileset)).then(() => { t.shown = true; })
+      .catch((e) => { t.state = 'error'; t.error = String(e && e.stack || e); });
+  }
+}
