@@ -140,7 +140,9 @@ before(async () => {
   server = await serveCesium({ berlin: out.berlin, city: out.city });
   base = `http://127.0.0.1:${server.address().port}`;
   browser = await launch();
-  pg = await openPage(browser, `${base}/page/`, () => window.cesiumTest && window.cesiumTest.state !== 'loading');
+  // The page as cesium/serve.mjs prints it for a person: ?tileset= loads it and zooms to it.
+  pg = await openPage(browser, `${base}/page/?tileset=/berlin/tileset.json`,
+    () => window.cesiumTest && (window.cesiumTest.shown || window.cesiumTest.state === 'error'), { width: 960, height: 560 });
   const s = await pg.page.evaluate(() => ({ state: window.cesiumTest.state, error: window.cesiumTest.error, version: window.cesiumTest.version }));
   assert.equal(s.state, 'ready', s.error);
   // The CesiumJS running is the one package.json pins (docs/gis.md names it).
@@ -154,11 +156,21 @@ after(async () => {
 // Requests anywhere but the test's server (data: and blob: URLs are the page's own).
 const offsite = () => pg.requests.filter((u) => !u.startsWith(`${base}/`) && !/^(data|blob):/.test(u));
 
-// Loads /NAME/tileset.json looking down on the bundle's box centre from 1000 m above the origin,
-// and waits for Cesium to report every tile loaded.
+// Looks straight down on the bundle's box centre from 1000 m above its origin (the whole tile in
+// view) and waits for Cesium to report every tile loaded.
+async function lookDown() {
+  const { page } = pg;
+  const c = offset(origin, bboxCentre[0], bboxCentre[1]);
+  await page.evaluate(([lon, lat, h]) => window.cesiumTest.lookDown(lon, lat, h), [c.lon, c.lat, origin.h + 1000]);
+  await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
+  return page.evaluate(() => window.cesiumTest.events);
+}
+
+// Loads /NAME/tileset.json in place of the page's and looks down on it.
 async function load(name) {
   const { page } = pg;
   const t0 = Date.now();
+  await page.evaluate(() => window.cesiumTest.remove());
   await page.evaluate((u) => window.cesiumTest.load(u), `${base}/${name}/tileset.json`);
   const c = offset(origin, bboxCentre[0], bboxCentre[1]);
   await page.evaluate(([lon, lat, h]) => window.cesiumTest.lookDown(lon, lat, h), [c.lon, c.lat, origin.h + 1000]);
@@ -172,7 +184,7 @@ async function load(name) {
 // position Cesium reports there is the roof point to 0.25 m.
 async function checkPicks(label) {
   const picks = roofPoints(mesh, 6);
-  assert.ok(picks.length >= 5, `${picks.length} roof points`);
+  assert.equal(picks.length, 6, 'roof points');
   let worst = 0;
   for (const { building, point } of picks) {
     const r = await pg.page.evaluate(([o, p]) => window.cesiumTest.pickEnu(o, p), [origin, point]);
@@ -189,13 +201,17 @@ async function checkPicks(label) {
   return picks.length;
 }
 
-test('CesiumJS loads the Berlin bundle\'s tileset: every tile, in place, with the bundle\'s buildings', async () => {
+test('CesiumJS loads the Berlin bundle\'s tileset on the page serve.mjs prints: every tile, in place, the bundle\'s buildings, a click names one', async () => {
   const { page, errors } = pg;
   const tileset = JSON.parse(fs.readFileSync(path.join(out.berlin, 'tileset.json'), 'utf8'));
-  const ev = await load('berlin');
+  // First at Cesium's zoomTo view (the page's own, for a person), then from straight above.
+  assert.equal(new URL(await page.evaluate(() => window.cesiumTest.tileset.resource.url), base).href, `${base}/berlin/tileset.json`);
+  await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
+  await page.screenshot({ path: screenshotPath('cesium_berlin_zoomto') });
+  const ev = await lookDown();
   assert.deepEqual(ev.failed, []);
   const uris = contentUris(tileset);
-  assert.ok(uris.length >= 1);
+  assert.equal(uris.length, 1, 'a bundle\'s tileset has one content');
   assert.deepEqual(ev.loaded.map((u) => new URL(u, `${base}/berlin/`).pathname).sort(), uris.map((u) => `/berlin/${u}`).sort());
 
   // Placement: Cesium's bounding-sphere centre against metadata.json's origin and bbox.
@@ -223,6 +239,14 @@ test('CesiumJS loads the Berlin bundle\'s tileset: every tile, in place, with th
   });
 
   const n = await checkPicks('bundle');
+  // A real mouse click on three roofs: the page's panel names the building and its height.
+  const roofs = roofPoints(mesh, 3);
+  assert.equal(roofs.length, 3);
+  for (const { building, point } of roofs) {
+    const px = await page.evaluate(([o, q]) => window.cesiumTest.project(o, q), [origin, point]);
+    await page.mouse.click(px.x, px.y);
+    assert.equal(await page.locator('#info').textContent(), `${rows[building].id}: ${heights[building].toFixed(2)} m high`);
+  }
   const frame = decode(await page.evaluate(() => window.cesiumTest.readPixels()));
   assert.ok(frame.width > 100 && frame.height > 100);
   assert.ok(variance(frame) > 200, `pixel variance ${variance(frame)}`);
@@ -234,12 +258,12 @@ test('CesiumJS loads the Berlin bundle\'s tileset: every tile, in place, with th
 
 test('CesiumJS loads the city\'s tileset: one content per tile with buildings, every building once', async () => {
   const { page, errors } = pg;
-  await page.evaluate(() => window.cesiumTest.remove());
   const tileset = JSON.parse(fs.readFileSync(path.join(out.city, 'tileset.json'), 'utf8'));
   const ev = await load('city');
   assert.deepEqual(ev.failed, []);
+  const city = JSON.parse(fs.readFileSync(path.join(fx.city, 'city.json'), 'utf8'));
   const uris = contentUris(tileset);
-  assert.ok(uris.length >= 2, `${uris.length} contents`);
+  assert.equal(uris.length, city.tiles.filter((t) => t.buildings > 0).length, 'one content per tile owning buildings');
   assert.deepEqual(ev.loaded.map((u) => new URL(u, `${base}/city/`).pathname).sort(), uris.map((u) => `/city/${u}`).sort());
 
   // The city holds the same buildings as the bundle (the same file): its sphere centre is the
@@ -250,7 +274,6 @@ test('CesiumJS loads the city\'s tileset: one content per tile with buildings, e
 
   // Every mesh id of the city's tiles (their buildings.json, neighbours' copies included)
   // exactly once among the features, each owned by a tile of city.json that lists it.
-  const city = JSON.parse(fs.readFileSync(path.join(fx.city, 'city.json'), 'utf8'));
   const listed = new Map();
   for (const t of city.tiles) {
     for (const r of JSON.parse(fs.readFileSync(path.join(fx.city, t.file, 'buildings.json'), 'utf8'))) {
@@ -276,34 +299,7 @@ test('CesiumJS loads the city\'s tileset: one content per tile with buildings, e
   const n = await checkPicks('city');
   const frame = decode(await page.evaluate(() => window.cesiumTest.readPixels()));
   assert.ok(variance(frame) > 200, `pixel variance ${variance(frame)}`);
-  await page.screenshot({ path: screenshotPath('cesium_city') });
   assert.deepEqual(errors, []);
   assert.deepEqual(offsite(), [], 'every request went to the test\'s server');
   console.log(`cesium: city: ${ev.loaded.length} contents, ${feats.length} features, ${n} picks, variance ${variance(frame).toFixed(0)}`);
-});
-
-test('the page serve.mjs prints (?tileset=) flies to the tileset; a click on a roof names the building', async () => {
-  const p = await openPage(browser, `${base}/page/?tileset=/berlin/tileset.json`,
-    () => window.cesiumTest && (window.cesiumTest.shown || window.cesiumTest.state === 'error'));
-  try {
-    const { page, errors } = p;
-    assert.equal(await page.evaluate(() => window.cesiumTest.state), 'ready', await page.evaluate(() => window.cesiumTest.error));
-    await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
-    assert.deepEqual(await page.evaluate(() => window.cesiumTest.events.failed), []);
-    await page.screenshot({ path: screenshotPath('cesium_berlin_zoomto') });
-    // From straight above (no roof hides another), a real mouse click on each of three roofs.
-    const c = offset(origin, bboxCentre[0], bboxCentre[1]);
-    await page.evaluate(([lon, lat, h]) => window.cesiumTest.lookDown(lon, lat, h), [c.lon, c.lat, origin.h + 1000]);
-    await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
-    for (const { building, point } of roofPoints(mesh, 3)) {
-      const { px } = await page.evaluate(([o, q]) => window.cesiumTest.pickEnu(o, q), [origin, point]);
-      await page.mouse.click(px.x, px.y);
-      const text = await page.locator('#info').textContent();
-      assert.equal(text, `${rows[building].id}: ${heights[building].toFixed(2)} m high`);
-    }
-    assert.deepEqual(errors, []);
-    assert.deepEqual(p.requests.filter((u) => !u.startsWith(`${base}/`) && !/^(data|blob):/.test(u)), []);
-  } finally {
-    await p.context.close();
-  }
 });

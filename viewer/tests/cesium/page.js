@@ -18,6 +18,10 @@ try {
     requestRenderMode: true, maximumRenderTimeChange: Infinity,
   });
   t.viewer.scene.globe.baseColor = Cesium.Color.DARKSLATEGRAY;
+  // Frames drawn: a view counts as settled only after a frame drawn at it.
+  t.frames = 0;
+  t.viewFrame = 0;
+  t.viewer.scene.postRender.addEventListener(() => { t.frames++; });
   t.state = 'ready';
 } catch (e) {
   t.state = 'error';
@@ -58,8 +62,9 @@ t.remove = () => {
   t.tileset = null;
 };
 
-// Everything loaded at the current view: Cesium's own flag, after at least one allTilesLoaded.
-t.settled = () => !!t.tileset && t.tileset.tilesLoaded && t.events.allTilesLoaded > 0;
+// Everything loaded at the current view: Cesium's own flag, after at least one allTilesLoaded
+// and a frame drawn since the view was set.
+t.settled = () => !!t.tileset && t.tileset.tilesLoaded && t.events.allTilesLoaded > 0 && t.frames > t.viewFrame;
 
 // The bounding sphere's centre as Cesium's cartographic (degrees, metres above the ellipsoid).
 t.sphereCentre = () => {
@@ -73,6 +78,8 @@ t.lookDown = (lon, lat, h) => {
     destination: Cesium.Cartesian3.fromDegrees(lon, lat, h),
     orientation: { heading: 0, pitch: -Cesium.Math.PI_OVER_TWO, roll: 0 },
   });
+  t.viewFrame = t.frames;
+  t.viewer.scene.requestRender();
 };
 
 const PROPS = ['building_id', 'height_m', 'source_height_m', 'parent_id', 'tile'];
@@ -97,18 +104,27 @@ t.features = () => {
 };
 
 // The point ENU (e, n, u) metres about origin {lat, lon, h} (degrees, metres), placed by
-// Cesium's own east-north-up frame, projected to the canvas; then scene.pick there, and the
-// picked feature's properties with the depth-buffer position Cesium reports, in the same ENU.
+// Cesium's own east-north-up frame, and its canvas pixel.
+function enuFrame(origin) {
+  return Cesium.Transforms.eastNorthUpToFixedFrame(Cesium.Cartesian3.fromDegrees(origin.lon, origin.lat, origin.h));
+}
+t.project = (origin, enu) => {
+  const world = Cesium.Matrix4.multiplyByPoint(enuFrame(origin), new Cesium.Cartesian3(...enu), new Cesium.Cartesian3());
+  const px = Cesium.SceneTransforms.worldToWindowCoordinates(t.viewer.scene, world);
+  return px ? { x: px.x, y: px.y } : null;
+};
+
+// scene.pick at that pixel: the picked feature's properties, with the depth-buffer position
+// Cesium reports there, in the same ENU.
 t.pickEnu = (origin, enu) => {
   const scene = t.viewer.scene;
-  const frame = Cesium.Transforms.eastNorthUpToFixedFrame(Cesium.Cartesian3.fromDegrees(origin.lon, origin.lat, origin.h));
-  const world = Cesium.Matrix4.multiplyByPoint(frame, new Cesium.Cartesian3(...enu), new Cesium.Cartesian3());
-  const px = Cesium.SceneTransforms.worldToWindowCoordinates(scene, world);
+  const frame = enuFrame(origin);
+  const px = t.project(origin, enu);
   if (!px) return { px: null };
-  const picked = scene.pick(px);
-  const res = { px: { x: px.x, y: px.y }, feature: picked instanceof Cesium.Cesium3DTileFeature ? row(picked) : null };
+  const picked = scene.pick(new Cesium.Cartesian2(px.x, px.y));
+  const res = { px, feature: picked instanceof Cesium.Cesium3DTileFeature ? row(picked) : null };
   if (scene.pickPositionSupported) {
-    const p = scene.pickPosition(px);
+    const p = scene.pickPosition(new Cesium.Cartesian2(px.x, px.y));
     if (p) {
       const inv = Cesium.Matrix4.inverseTransformation(frame, new Cesium.Matrix4());
       const q = Cesium.Matrix4.multiplyByPoint(inv, p, new Cesium.Cartesian3());
