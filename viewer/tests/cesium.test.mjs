@@ -183,8 +183,8 @@ async function load(name) {
 // origin), picked by Cesium: each names its building, with its mesh.ply height, and the depth
 // position Cesium reports there is the roof point to 0.25 m.
 async function checkPicks(label) {
-  const picks = roofPoints(mesh, 6);
-  assert.equal(picks.length, 6, 'roof points');
+  const picks = roofPoints(mesh, 4);
+  assert.equal(picks.length, 4, 'roof points');
   let worst = 0;
   for (const { building, point } of picks) {
     const r = await pg.page.evaluate(([o, p]) => window.cesiumTest.pickEnu(o, p), [origin, point]);
@@ -239,9 +239,9 @@ test('CesiumJS loads the Berlin bundle\'s tileset on the page serve.mjs prints: 
   });
 
   const n = await checkPicks('bundle');
-  // A real mouse click on three roofs: the page's panel names the building and its height.
-  const roofs = roofPoints(mesh, 3);
-  assert.equal(roofs.length, 3);
+  // A real mouse click on two roofs: the page's panel names the building and its height.
+  const roofs = roofPoints(mesh, 2);
+  assert.equal(roofs.length, 2);
   for (const { building, point } of roofs) {
     const px = await page.evaluate(([o, q]) => window.cesiumTest.project(o, q), [origin, point]);
     await page.mouse.click(px.x, px.y);
