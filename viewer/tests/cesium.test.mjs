@@ -168,15 +168,9 @@ async function lookDown() {
 
 // Loads /NAME/tileset.json in place of the page's and looks down on it.
 async function load(name) {
-  const { page } = pg;
-  const t0 = Date.now();
-  await page.evaluate(() => window.cesiumTest.remove());
-  await page.evaluate((u) => window.cesiumTest.load(u), `${base}/${name}/tileset.json`);
-  const c = offset(origin, bboxCentre[0], bboxCentre[1]);
-  await page.evaluate(([lon, lat, h]) => window.cesiumTest.lookDown(lon, lat, h), [c.lon, c.lat, origin.h + 1000]);
-  await page.waitForFunction(() => window.cesiumTest.settled(), null, { timeout: 60000 });
-  console.log(`cesium: ${name}: every tile loaded ${((Date.now() - t0) / 1000).toFixed(1)} s after fromUrl`);
-  return page.evaluate(() => window.cesiumTest.events);
+  await pg.page.evaluate(() => window.cesiumTest.remove());
+  await pg.page.evaluate((u) => window.cesiumTest.load(u), `${base}/${name}/tileset.json`);
+  return lookDown();
 }
 
 // The roof points (bundle ENU, placed by Cesium's own east-north-up frame at metadata.json's

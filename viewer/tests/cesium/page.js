@@ -42,7 +42,7 @@ const faceted = new Cesium.CustomShader({
     }`,
 });
 
-// Loads the tileset at `url` and flies nowhere: the test sets the view. Counts the tileset's
+// Loads the tileset at `url`; the view is the caller's. Counts the tileset's
 // events from the moment it exists.
 t.load = async (url) => {
   const ev = { loaded: [], failed: [], allTilesLoaded: 0 };
