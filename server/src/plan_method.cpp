@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace helio::server::detail {
 namespace {
@@ -114,10 +115,18 @@ void plan_on_city(CallContext& c, const planning::MissionScenario& sc) {
   req.start = f.from_served(start);
   req.goal = f.from_served(goal);
   // The band is given in the served heights; the frame's heights differ from them by the
-  // Earth's curvature away from its origin, so it is converted at the mission's midpoint.
+  // Earth's curvature away from its origin, so it is converted at the mission's midpoint and
+  // widened to hold start and goal when their served heights are inside it (else a point on
+  // the band's floor would fall out of it by the curvature: centimetres).
   const Eigen::Vector3d mid = 0.5 * (start + goal);
-  req.vehicle.z_min_m = f.from_served({mid.x(), mid.y(), req.vehicle.z_min_m}).z();
-  req.vehicle.z_max_m = f.from_served({mid.x(), mid.y(), req.vehicle.z_max_m}).z();
+  const double z_min = req.vehicle.z_min_m, z_max = req.vehicle.z_max_m;
+  req.vehicle.z_min_m = f.from_served({mid.x(), mid.y(), z_min}).z();
+  req.vehicle.z_max_m = f.from_served({mid.x(), mid.y(), z_max}).z();
+  for (const auto& [served, local] : {std::pair{start, req.start}, std::pair{goal, req.goal}})
+    if (served.z() >= z_min && served.z() <= z_max) {
+      req.vehicle.z_min_m = std::min(req.vehicle.z_min_m, local.z());
+      req.vehicle.z_max_m = std::max(req.vehicle.z_max_m, local.z());
+    }
   cap_search_time(c, req);
   planning::LatticeSpec spec = planning::lattice_spec_for(req);
   spec.lazy = true;

@@ -475,6 +475,28 @@ TEST_F(CityServerPlan, AcrossTilesItIsTheScenarioPlanWithItsPathInTheCrs) {
   EXPECT_LT((end_at(res["path"].size() - 1) - g_crs).norm(), 4 * std::sqrt(3.0));
 }
 
+// Start and goal on the band's floor in CRS heights: the frame's heights drift from the CRS's
+// by the Earth's curvature (a few centimetres here), so the band converted at the midpoint
+// alone would leave the far end below it; the server widens it to hold both.
+TEST_F(CityServerPlan, EndsOnTheBandsFloorAreInTheBand) {
+  const auto& f = city_atlas_fixture();
+  const auto [sw, ne] = corner_tiles(f.manifest);
+  const auto& ts = f.manifest.tiles[sw];
+  const double z_min = ts.origin.h_m + 30, z_max = ts.origin.h_m + 60;
+  const nlohmann::json start = crs_at(ts, 10, 10, 30),
+                       goal = crs_at(f.manifest.tiles[ne], -10, -10, 30);
+  const auto reply = call(params(start, goal, z_min, z_max, "2026-06-21T08:30:00Z"));
+  ASSERT_TRUE(reply.contains("result")) << reply.dump();
+  EXPECT_EQ(reply["result"]["status"], "found") << reply["result"]["reason"];
+  // And the drift is real: the goal's frame height by PROJ is below the band PROJ gives at
+  // the midpoint.
+  const mapping::Georeference frame(f.manifest.crs, ts.origin);
+  const Eigen::Vector3d s(start["crs"][0], start["crs"][1], start["crs"][2]);
+  const Eigen::Vector3d g(goal["crs"][0], goal["crs"][1], goal["crs"][2]);
+  const Eigen::Vector3d mid = 0.5 * (s + g);
+  EXPECT_LT(frame.to_local(g).z(), frame.to_local({mid.x(), mid.y(), z_min}).z() - 0.005);
+}
+
 TEST_F(CityServerPlan, BadRequestsAreInvalidParamsNamingTheField) {
   const auto& f = city_atlas_fixture();
   const auto& t = f.manifest.tiles.front();

@@ -6,7 +6,7 @@ import { Rpc, tokenFromFragment } from './rpc.js';
 import { SceneView, viewBoxFromThree } from './scene.js';
 import { TileLoader } from './tiles.js';
 import { GroundLayer, makeGrid, gridPoints, batch, shadowColor, sunHoursColor } from './shadows.js';
-import { PLANNERS, PlanLayer, planParams, summaryText, curvatureLift } from './plan.js';
+import { PLANNERS, PlanLayer, planParams, summaryText } from './plan.js';
 import { ReplayLayer, MODE_COLORS } from './replay.js';
 import { isoWithOffset, localDay, parseIso, parseOffset } from './time.js';
 
@@ -29,7 +29,6 @@ const view = new SceneView($('canvas'));
 const ground = new GroundLayer(view);
 const planLayer = new PlanLayer(view);
 let tileLoader = null;
-let tileSize = 0;  // a city's tile side, m
 let replayLayer = null;
 
 function status(text) { $('status').textContent = text; }
@@ -75,7 +74,6 @@ async function loadScene(info) {
   if (b?.kind === 'city') {
     const list = await rpc.get('api/tiles');
     view.offset = list.reference_offset;
-    tileSize = list.tile_size_m ?? 1000;
     tileLoader = new TileLoader(view, rpc, list);
     view.extendBox(tileLoader.viewBox());
     if (tileLoader.tiles.length) view.focus = tileLoader.busiestBox(list.tile_size_m ?? 500).intersect(view.box);
@@ -285,16 +283,8 @@ async function runPlan() {
   if (!plan.start || !plan.goal) { $('plan-summary').textContent = 'pick a start and a goal first'; return; }
   // The band in the points' heights: above the scene's base, plus its height (a city: CRS).
   const zMin = Number($('plan-z').value) + view.offset[2];
-  let zMax = Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2];
-  let { start, goal } = plan;
-  if (isCity()) {
-    // Start and goal lifted into the band by the Earth's curvature in the frame tile (plan.js).
-    const lift = curvatureLift(start, goal, tileSize);
-    const z = zMin + lift;
-    start = [start[0], start[1], z];
-    goal = [goal[0], goal[1], z];
-    zMax = Math.max(zMax, zMin + 2 * lift);
-  }
+  const zMax = Math.max(Number($('plan-z').value), Number($('plan-zmax').value)) + view.offset[2];
+  const { start, goal } = plan;
   const p = planParams({
     planner: $('planner').value, departure: $('departure').value, zMin, zMax,
     resolution: Number($('plan-res').value), start, goal, city: isCity(),

@@ -19,19 +19,6 @@ export const VEHICLE = {
 // horizontally (docs/protocol.md, plan): room to go round the buildings between them.
 export const CITY_MARGIN_M = 150;
 
-// On a city the server plans in the flat (east-north-up) frame of the start's tile and takes
-// the band into that frame at the mission's midpoint (docs/protocol.md, "plan on a city"). A
-// point at a constant height lies d^2 / 2R below the frame's plane at a distance d from its
-// origin, so a start or goal on the band's edge can fall out of the band at one end. The page
-// lifts them into the band by a bound on that drift: with the origin in the start's tile (of
-// diagonal D) and a mission of horizontal length L, |d^2 - d_mid^2| <= L (L/2 + D) + L^2/4. R is
-// taken small (6300 km) and 2 cm added for the frame's fits to the CRS; rounded up to 0.1 m.
-export function curvatureLift(start, goal, tileSize) {
-  const L = Math.hypot(goal[0] - start[0], goal[1] - start[1]), D = Math.SQRT2 * tileSize;
-  const drift = (L * (L / 2 + D) + L * L / 4) / (2 * 6.3e6) + 0.02;
-  return Math.ceil(drift * 10) / 10;
-}
-
 // Points and band are server coordinates: a bundle's local metres, or on a city (`city` true)
 // CRS easting, northing and height, sent as {"crs": [e, n, h]} (a city refuses local [x, y, z]).
 export function planParams({ planner, departure, zMin, zMax, resolution, start, goal, city = false }) {

@@ -117,8 +117,8 @@ for (const [planner, start, goal] of [
 
     // The request: CRS points where the clicks were aimed (a pixel of this view is about 2 m);
     // the band the panel's heights above reference_offset's height, in the same CRS heights,
-    // and the points inside it, lifted off its floor by less than 0.5 m (the Earth's curvature
-    // in the frame tile, plan.js).
+    // and the points on its floor (the server widens the band it takes into the frame tile to
+    // hold them: the Earth's curvature puts the far one centimetres below it there).
     const p = req.params;
     assert.equal(p.planning.planner, planner);
     assert.equal(p.vehicle.z_min_m, h);
@@ -126,7 +126,7 @@ for (const [planner, start, goal] of [
     const clicked = [p.mission.start.crs, p.mission.goal.crs];
     for (const [a, b] of [[clicked[0], start], [clicked[1], goal]]) {
       assert.ok(Array.isArray(a) && Math.hypot(a[0] - b[0], a[1] - b[1]) < 3.0, `clicked ${a}, aimed at ${b}`);
-      assert.ok(a[2] > h && a[2] < h + 0.5, `clicked at height ${a[2]}, band from ${h}`);
+      assert.equal(a[2], h, `clicked at height ${a[2]}, band from ${h}`);
     }
     assert.equal(p.margin_m, 150);
     assert.equal(got.status, 'found', got.reason);
@@ -143,16 +143,8 @@ for (const [planner, start, goal] of [
       assert.equal(g.sunlit, w.sunlit, `sunlit at vertex ${i}`);
     });
     assert.deepEqual(got.frame, want.result.frame);
-    if (planner === 'astar') {
-      // Why the lift: with both points on the band's floor, the one farther from the frame
-      // tile's origin (the goal here) is below the band in the frame.
-      const floor = { ...p, mission: { ...p.mission, start: { crs: [...clicked[0].slice(0, 2), h] }, goal: { crs: [...clicked[1].slice(0, 2), h] } } };
-      const r = (await rpc('plan', floor)).result;
-      assert.equal(r?.status, 'goal_occupied', r?.reason);
-      assert.ok(/altitude band/.test(r.reason), r.reason);
-    }
     assert.equal(got.frame.crs, list.crs);
-    // The frame is the start's tile (the page's curvature lift assumes its origin there).
+    // The frame is the start's tile.
     assert.equal(got.frame.tile, tileOf(start));
 
     // Independent of the plan code: every vertex is free by `occupancy` at its CRS point, the
