@@ -52,8 +52,8 @@ try {
   await shot('viewer_sunhours');
   await page.click('#sunhours-hide');
   await idle();
-  // A plan from the west to the east of the tile, at 40 m, with A* (a bundle: the protocol's
-  // plan does not take a city yet).
+  // A plan from the west to the east of the Berlin tile, at 40 m, with A* (its points are the
+  // tile's local metres, so a city gets no plan shot here; viewer_browser_city_plan takes one).
   const city = await page.evaluate(() => window.helio.info.bundle?.kind === 'city');
   if (!city) await planShot();
   if (await page.evaluate(() => window.helio.replay.loaded)) {
