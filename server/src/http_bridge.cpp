@@ -171,9 +171,8 @@ struct HttpBridge::Impl {
     return false;
   }
 
-  void rpc(const httplib::Request& req, httplib::Response& res) {
+  void rpc(const httplib::Request& req, httplib::Response& res, std::string_view body) {
     if (!authorized(req, res)) return;
-    std::string_view body = req.body;
     // As a socket line: without its line end.
     while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.remove_suffix(1);
     Dispatcher::Session session;
@@ -231,7 +230,19 @@ struct HttpBridge::Impl {
 };
 
 void HttpBridge::Impl::routes() {
-  http.Post("/rpc", [this](const httplib::Request& q, httplib::Response& r) { rpc(q, r); });
+  // The body is read here whatever its Content-Type: httplib's own reading refuses a
+  // form-encoded body over 8 KiB (413), and `curl -d` sends that type.
+  http.Post("/rpc", [this](const httplib::Request& q, httplib::Response& r,
+                           const httplib::ContentReader& read) {
+    std::string body;
+    const bool complete = read([&](const char* data, std::size_t n) {
+      body.append(data, n);  // the length is bounded by set_payload_max_length
+      return true;
+    });
+    // Not read whole (over the request limit, cut short): httplib has set the status, and
+    // the error handler below writes the reply.
+    if (complete) rpc(q, r, body);
+  });
   http.Get("/api/scene.glb", [this](const httplib::Request& q, httplib::Response& r) {
     provide(
         q, r, bool(content.scene_glb), [&] { return std::optional(content.scene_glb()); },

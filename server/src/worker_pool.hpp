@@ -43,7 +43,7 @@ struct SlowJob {
 };
 
 /// Threads that run slow requests, off the I/O threads, with a bounded queue: at most
-/// `max_queued` jobs wait beyond the idle workers.
+/// `max_queued` jobs wait beyond the workers not running one.
 class WorkerPool {
  public:
   WorkerPool(const Dispatcher& dispatcher, std::size_t max_queued)
@@ -53,17 +53,22 @@ class WorkerPool {
   WorkerPool& operator=(const WorkerPool&) = delete;
 
   void start(unsigned n) {
+    {
+      std::lock_guard lock(mutex_);
+      workers_ += n;
+    }
     for (unsigned i = 0; i < n; ++i) threads_.emplace_back([this] { work(); });
   }
   /// False (and the job untouched) when stopping, or when max_queued jobs wait already
-  /// beyond the idle workers.
+  /// beyond the workers not running a job. (Counted from the workers started, not from those
+  /// waiting: a worker just started may not be waiting yet.)
   bool submit(std::shared_ptr<SlowJob> job) {
     {
       std::lock_guard lock(mutex_);
       if (stopping_) return false;
       // Jobs abandoned while waiting (deadline passed, caller gone) free their place.
       std::erase_if(queue_, [](const std::shared_ptr<SlowJob>& j) { return j->cancelled.load(); });
-      if (queue_.size() >= max_queued_ + idle_) return false;
+      if (queue_.size() + running_.size() >= max_queued_ + workers_) return false;
       queue_.push_back(std::move(job));
     }
     cv_.notify_one();
@@ -104,9 +109,7 @@ class WorkerPool {
   void work() {
     std::unique_lock lock(mutex_);
     for (;;) {
-      ++idle_;
       cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
-      --idle_;
       if (stopping_) return;
       std::shared_ptr<SlowJob> job = std::move(queue_.front());
       queue_.pop_front();
@@ -115,13 +118,17 @@ class WorkerPool {
       // run() never throws; done() only posts or sets a value (bad_alloc at worst: the
       // deadline answers).
       Dispatcher::Outcome out = dispatcher_.run(*job->call, job->budget());
+      // The place is free before the reply goes out, so that a caller sending its next
+      // request on the reply finds it free.
+      lock.lock();
+      std::erase(running_, job);
+      if (stopping_) cv_.notify_all();  // shutdown() waits for running_ to empty
+      lock.unlock();
       try {
         job->done(std::move(out));
       } catch (...) {
       }
       lock.lock();
-      std::erase(running_, job);
-      if (stopping_) cv_.notify_all();  // shutdown() waits for running_ to empty
     }
   }
 
@@ -132,7 +139,7 @@ class WorkerPool {
   std::deque<std::shared_ptr<SlowJob>> queue_;
   std::vector<std::shared_ptr<SlowJob>> running_;
   std::vector<std::thread> threads_;
-  std::size_t idle_ = 0;  // workers waiting for a job
+  std::size_t workers_ = 0;  // threads started
   bool stopping_ = false;
 };
 

@@ -16,6 +16,8 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -166,6 +168,22 @@ class SunGatedEnv final : public shadow::Environment {
   BoxEnv box_;
 };
 
+/// A shadow_volume reply with its triangles in one order: each rotated to start at its
+/// smallest vertex index, the list sorted. Two computations of the same volume may list the
+/// same triangles in different orders and rotations (seen with two running at once).
+json canonical_volume(json reply) {
+  if (!reply.contains("result") || !reply["result"].contains("triangles")) return reply;
+  std::vector<std::array<int, 3>> tris;
+  for (const auto& t : reply["result"]["triangles"]) {
+    std::array<int, 3> a{t[0].get<int>(), t[1].get<int>(), t[2].get<int>()};
+    std::rotate(a.begin(), std::min_element(a.begin(), a.end()), a.end());
+    tris.push_back(a);
+  }
+  std::sort(tris.begin(), tris.end());
+  reply["result"]["triangles"] = tris;
+  return reply;
+}
+
 TEST(HttpBridge, AFullQueueOfSlowRequestsAnswersBusyAsTheSocketServer) {
   SunGatedEnv env;
   ServerOptions o;
@@ -192,7 +210,7 @@ TEST(HttpBridge, AFullQueueOfSlowRequestsAnswersBusyAsTheSocketServer) {
   env.gate.open();
   const auto done = first.get();
   ASSERT_TRUE(done);
-  EXPECT_EQ(json::parse(done->body), a.read_json());
+  EXPECT_EQ(canonical_volume(json::parse(done->body)), canonical_volume(a.read_json()));
   EXPECT_EQ(json::parse(done->body)["result"]["status"], "ok");
 }
 
@@ -423,6 +441,24 @@ TEST(HttpBridge, SurvivesJunkAndClientsClosingMidRequest) {
   const auto r = c.Post("/rpc", req(1, "occupied", {{"point", {15, 15, 5}}}).dump(), "text/plain");
   ASSERT_TRUE(r);
   EXPECT_EQ(json::parse(r->body)["result"]["occupied"], true);
+}
+
+TEST(HttpBridge, AFormEncodedBodyIsReadAsAnyBody) {
+  // curl -d sends application/x-www-form-urlencoded; httplib's own reading refuses such a
+  // body over 8 KiB. Under the request limit it is answered as any body, the same as JSON's.
+  BoxEnv env;
+  RunningBridge http(env, ServerOptions{});
+  json pts = json::array();
+  for (int i = 0; i < 900; ++i) pts.push_back({15.0 + 1e-3 * i, 15.0, 5.0});
+  const std::string body = req(2, "occupied", {{"points", pts}}).dump();
+  ASSERT_GT(body.size(), 8192u);
+  auto c = http.client();
+  const auto form = c.Post("/rpc", body, "application/x-www-form-urlencoded");
+  const auto as_json = c.Post("/rpc", body, "application/json");
+  ASSERT_TRUE(form && as_json);
+  EXPECT_EQ(form->status, 200) << form->body;
+  EXPECT_EQ(json::parse(form->body)["result"]["occupied"].size(), 900u);
+  EXPECT_EQ(form->body, as_json->body);
 }
 
 }  // namespace
