@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # What the suites share (tests/support): running the `helio` program, temporary folders, the box
 # city. Only the C++ standard library and POSIX, so every layer's suite may link it.
-add_library(helio_test_support STATIC support/cli.cpp support/files.cpp)
+add_library(helio_test_support STATIC support/cli.cpp support/files.cpp support/process.cpp)
 helio_set_defaults(helio_test_support)
 target_include_directories(helio_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(helio_test_support PRIVATE HELIO_CLI_PATH="$<TARGET_FILE:helio>")

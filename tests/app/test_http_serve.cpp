@@ -10,6 +10,7 @@
 #include "helio/mapping/georeference.hpp"
 #include "support/cli.hpp"
 #include "support/files.hpp"
+#include "support/process.hpp"
 
 #include <assimp/scene.h>
 #include <fcntl.h>
@@ -41,77 +42,18 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-/// `helio ARGS` as a child process: stdout read line by line, stderr into a file.
-class Helio {
- public:
-  Helio(const std::vector<std::string>& args, const fs::path& err_file) : err_(err_file) {
-    int out[2];
-    if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::dup2(out[1], 1);
-      const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-      ::dup2(err, 2);
-      ::close(out[0]);
-      std::vector<char*> argv{const_cast<char*>(HELIO_CLI_PATH)};
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      ::execv(HELIO_CLI_PATH, argv.data());
-      ::_exit(127);
-    }
-    ::close(out[1]);
-    out_ = out[0];
-  }
-  ~Helio() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    ::close(out_);
-  }
-  /// The port of the "listening http HOST:PORT" line (within 60 s), or -1.
-  int http_port() {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (std::chrono::steady_clock::now() < until) {
-      if (const auto nl = buf_.find('\n'); nl != std::string::npos) {
-        const std::string l = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        const std::string prefix = "listening http 127.0.0.1:";
-        if (l.rfind(prefix, 0) == 0) return std::stoi(l.substr(prefix.size()));
-        continue;
-      }
-      pollfd p{out_, POLLIN, 0};
-      if (::poll(&p, 1, 1000) < 0) return -1;
-      if (!(p.revents & (POLLIN | POLLHUP))) continue;
-      char chunk[512];
-      const ssize_t n = ::read(out_, chunk, sizeof chunk);
-      if (n <= 0) return -1;
-      buf_.append(chunk, static_cast<std::size_t>(n));
-    }
-    return -1;
-  }
-  /// SIGTERM, then the exit status (-1: not a normal exit within 30 s).
-  int terminate() {
-    ::kill(pid_, SIGTERM);
-    for (int i = 0; i < 1500; ++i) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        exited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-  std::string err() const { return helio::test::read_file(err_); }
+using helio::test::HelioProcess;
 
- private:
-  pid_t pid_ = -1;
-  int out_ = -1;
-  std::string buf_;
-  fs::path err_;
-  bool exited_ = false;
-};
+/// The port of the "listening http 127.0.0.1:PORT" line `serve` prints (within 60 s), or -1.
+int http_port(HelioProcess& serve) {
+  const std::string prefix = "listening http 127.0.0.1:";
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < until) {
+    const auto l = serve.line(1.0);
+    if (l && l->rfind(prefix, 0) == 0) return std::stoi(l->substr(prefix.size()));
+  }
+  return -1;
+}
 
 /// The two Berlin files as a city of 500 m tiles at 4 m voxels, imported once.
 class HttpServe : public ::testing::Test {
@@ -187,8 +129,9 @@ httplib::Result get(int port, const std::string& path) {
 TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
   const auto manifest = helio::mapping::load_city_manifest(city());
   const fs::path bundle_dir = city() / busiest(manifest).file;
-  Helio serve({"serve", bundle_dir.string(), "--http", "0", "--no-warm"}, dir_ / "scene.err");
-  const int port = serve.http_port();
+  HelioProcess serve({"serve", bundle_dir.string(), "--http", "0", "--no-warm"},
+                     dir_ / "scene.err");
+  const int port = http_port(serve);
   ASSERT_GT(port, 0) << serve.err();
   const auto res = get(port, "/api/scene.glb");
   ASSERT_TRUE(res);
@@ -246,8 +189,8 @@ TEST_F(HttpServe, SceneGlbHasOneNodePerBuildingWithItsIdHeightAndVertices) {
 
 TEST_F(HttpServe, CityTilesLineUpInTheCrsAboutTheReferenceOffset) {
   const auto manifest = helio::mapping::load_city_manifest(city());
-  Helio serve({"serve", city().string(), "--http", "127.0.0.1:0"}, dir_ / "city.err");
-  const int port = serve.http_port();
+  HelioProcess serve({"serve", city().string(), "--http", "127.0.0.1:0"}, dir_ / "city.err");
+  const int port = http_port(serve);
   ASSERT_GT(port, 0) << serve.err();
   const auto list = get(port, "/api/tiles");
   ASSERT_TRUE(list);
@@ -426,9 +369,9 @@ TEST_F(HttpServe, SimulateWritesAReplayThatAgreesWithItsStepsAndIsServed) {
   // Served as it is on disk; a directory without a replay is refused at start.
   const auto manifest = helio::mapping::load_city_manifest(city());
   const std::string bundle = (city() / busiest(manifest).file).string();
-  Helio serve({"serve", bundle, "--http", "0", "--no-warm", "--replay", out.string()},
-              dir_ / "replay.err");
-  const int port = serve.http_port();
+  HelioProcess serve({"serve", bundle, "--http", "0", "--no-warm", "--replay", out.string()},
+                     dir_ / "replay.err");
+  const int port = http_port(serve);
   ASSERT_GT(port, 0) << serve.err();
   const auto res = get(port, "/api/replay");
   ASSERT_TRUE(res);

@@ -5,6 +5,7 @@
 #include "line_client.hpp"
 #include "support/cli.hpp"
 #include "support/files.hpp"
+#include "support/process.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -38,76 +39,7 @@ using nlohmann::json;
 constexpr int kDefaultPort = 7531;  // docs/protocol.md, "Security and limits"
 constexpr int kUnauthorized = -32001;
 
-/// A `helio` child process with its stdout on a pipe (read line by line with a timeout) and
-/// its stderr in a file. Killed (SIGKILL) if still running at destruction.
-class Child {
- public:
-  Child(const std::vector<std::string>& args, const fs::path& stderr_file) {
-    int out[2];
-    if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::dup2(out[1], 1);
-      const int err = ::open(stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
-      ::dup2(err, 2);
-      ::close(out[0]);
-      std::vector<char*> argv{const_cast<char*>(HELIO_CLI_PATH)};
-      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      ::execv(HELIO_CLI_PATH, argv.data());
-      ::_exit(127);
-    }
-    ::close(out[1]);
-    out_ = out[0];
-  }
-  ~Child() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    ::close(out_);
-  }
-  /// The next stdout line within `timeout_s`, or nullopt (end of output or timeout).
-  std::optional<std::string> line(double timeout_s = 30.0) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    for (;;) {
-      if (const auto nl = buf_.find('\n'); nl != std::string::npos) {
-        std::string l = buf_.substr(0, nl);
-        buf_.erase(0, nl + 1);
-        return l;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          until - std::chrono::steady_clock::now());
-      if (left.count() <= 0) return std::nullopt;
-      pollfd p{out_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return std::nullopt;
-      char chunk[512];
-      const ssize_t n = ::read(out_, chunk, sizeof chunk);
-      if (n <= 0) return std::nullopt;
-      buf_.append(chunk, static_cast<std::size_t>(n));
-    }
-  }
-  void signal(int sig) { ::kill(pid_, sig); }
-  /// Exit status after waiting at most `timeout_s`; -1 when it did not exit normally in time.
-  int wait(double timeout_s = 30.0) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    int status = 0;
-    while (std::chrono::steady_clock::now() < until) {
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        exited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int out_ = -1;
-  std::string buf_;
-  bool exited_ = false;
-};
+using Child = helio::test::HelioProcess;
 
 /// The port of a "listening tcp HOST:PORT" line, or -1.
 int port_of(const std::optional<std::string>& l, const std::string& host) {
