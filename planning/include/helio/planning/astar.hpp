@@ -52,7 +52,7 @@ struct GridPath {
 /// Tie order: the bucket queue pops equal f larger g first. Under the octile heuristic every
 /// node of the region of optimal paths between two points in open space has the same f, and
 /// the goal has the largest g among them, so a smaller-g-first order expands that whole region
-/// before the goal; deeper-first dives along one optimal path (bench_bigmap: 4x fewer
+/// before the goal; deeper-first dives along one optimal path (bench_bigmap: 2.9x fewer
 /// expansions on the city-like map). The binary heap keeps the (f, smaller g) order of the
 /// textbook baseline.
 class ShortestPathSearch {
