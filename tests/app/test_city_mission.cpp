@@ -260,10 +260,14 @@ TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
     return env.from_crs({tile.bounds.center().x(), tile.bounds.center().y(), tile.origin.h_m + 9});
   };
   const double departure = test::kFixtureStartUnixS + 2 * 3600 + 50 * 60;  // 10:50
-  auto req = mission_request(to_frame(sw), to_frame(ne), "astar");
+  // astar_heap: of the equally short lattice paths it returns one that passes shadows that
+  // move between the two units' slots, which the check below needs (astar's own deeper-first
+  // choice flies lit streets at both times, so evaluating at departure would not fail there).
+  auto req = mission_request(to_frame(sw), to_frame(ne), "astar_heap");
   req.departure = shadow::UtcTime{departure};
   req.vehicle.speed_mps = 1.0;
   req.vehicle.battery_capacity_j = 200'000;
+
   const planning::PlanResult r = planning::plan(env, req);
   ASSERT_EQ(r.status, planning::PlanStatus::Found) << r.reason;
   EXPECT_GT(r.metrics.flight_time_s, 15 * 60.0);
