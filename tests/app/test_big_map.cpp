@@ -200,8 +200,8 @@ TEST_P(BigMapExact, JpsFullSizeMapShortQueriesMatchDijkstra) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Maps, BigMapExact, ::testing::Values(BigMapKind::City, BigMapKind::Cave),
-                         [](const ::testing::TestParamInfo<BigMapKind>& info) {
-                           return std::string(info.param == BigMapKind::City ? "City" : "Cave");
+                         [](const ::testing::TestParamInfo<BigMapKind>& p) {
+                           return std::string(p.param == BigMapKind::City ? "City" : "Cave");
                          });
 
 /// Dijkstra over the voxel cells from s, stopped when t is settled (hash map: on the full-size

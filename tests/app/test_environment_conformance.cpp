@@ -220,19 +220,25 @@ TEST(EnvironmentConformance, ClearanceAndShadowsMatchTheHandValues) {
     for (const Case& c : w.cases) {
       SCOPED_TRACE(w.name + " at " + std::to_string(c.p.x()) + ", " + std::to_string(c.p.y()) +
                    ", " + std::to_string(c.p.z()));
-      if (!std::isnan(c.clearance_m))
+      if (!std::isnan(c.clearance_m)) {
         EXPECT_NEAR(w.env->clearance(c.p), c.clearance_m, w.clearance_tolerance_m);
-      if (c.sunlit) EXPECT_EQ(w.env->sunlit(c.p, kTime), *c.sunlit);
+      }
+      if (c.sunlit) {
+        EXPECT_EQ(w.env->sunlit(c.p, kTime), *c.sunlit);
+      }
       shadow::Pose pose;
       pose.position = c.p;
       const double power = w.env->solar_power(pose, kTime);
       if (w.has_sun_model && c.sunlit) {
-        if (*c.sunlit)
+        if (*c.sunlit) {
           EXPECT_GT(power, 0.0);
-        else
+        } else {
           EXPECT_EQ(power, 0.0);
+        }
       }
-      if (!w.has_sun_model) EXPECT_EQ(power, 0.0);
+      if (!w.has_sun_model) {
+        EXPECT_EQ(power, 0.0);
+      }
     }
   }
 }
