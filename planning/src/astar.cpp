@@ -263,8 +263,9 @@ std::uint8_t ShortestPathSearch::begin_generation() {
   return static_cast<std::uint8_t>(2 * gen_);
 }
 
-// The A* loop over one queue kind. The relaxation of the successors stays written out in it:
-// it is the hot loop (bench_planning BM_AStar), and every helper it calls is inlined.
+// The A* loop over one queue kind. The relaxation of the successors stays written out in it,
+// which makes it longer than 80 lines: it is the hot loop (bench_planning BM_AStar), and every
+// helper it calls is inlined.
 template <class Queue>
 GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::size_t max_expansions,
                                     double w, Queue& q) {

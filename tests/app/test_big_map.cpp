@@ -41,25 +41,9 @@ LatticeSpec cell_spec(const app::VoxelGridEnvironment& env, bool lazy = false) {
 /// a move is an edge when every cell of its bounding box is free; it costs its length.
 template <class Relax>
 void voxel_edges(const app::VoxelGridEnvironment& env, std::size_t u, Relax&& relax) {
-  const int nx = env.nx(), ny = env.ny(), nz = env.nz();
-  const int x = int(u % nx), y = int(u / nx % ny), z = int(u / nx / ny);
-  auto free_cell = [&](int i, int j, int k) {
-    return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz && !env.cell_occupied(i, j, k);
-  };
-  if (!free_cell(x, y, z)) return;
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        if (!dx && !dy && !dz) continue;
-        bool ok = true;
-        for (int a = 0; a <= (dz != 0) && ok; ++a)
-          for (int b = 0; b <= (dy != 0) && ok; ++b)
-            for (int c = 0; c <= (dx != 0) && ok; ++c)
-              ok = free_cell(x + c * dx, y + b * dy, z + a * dz);
-        if (ok)
-          relax(std::size_t((z + dz) * ny + (y + dy)) * nx + std::size_t(x + dx),
-                std::sqrt(double(dx * dx + dy * dy + dz * dz)));
-      }
+  planning::test::cell_edges(
+      env.nx(), env.ny(), env.nz(),
+      [&](int i, int j, int k) { return !env.cell_occupied(i, j, k); }, u, relax);
 }
 
 /// Free cells picked by SplitMix64 (deterministic).

@@ -3,6 +3,7 @@
 // (slot = floor(t / slot_s), clamped), so shadows can change during a flight.
 #pragma once
 
+#include "helio/planning/lattice.hpp"
 #include "helio/shadow/environment.hpp"
 
 #include <cmath>
@@ -10,6 +11,15 @@
 #include <vector>
 
 namespace helio::planning::test {
+
+/// The lattice over a GridEnv(nx, ny, nz, r, z0): spacing r, nz levels from z0.
+inline LatticeSpec spec_for(double r, double z0, int nz) {
+  LatticeSpec s;
+  s.resolution_m = r;
+  s.z_min_m = z0;
+  s.z_max_m = z0 + (nz - 1) * r;
+  return s;
+}
 
 class GridEnv final : public shadow::Environment {
  public:

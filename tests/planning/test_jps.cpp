@@ -17,39 +17,15 @@
 
 using namespace helio::planning;
 using helio::planning::test::GridEnv;
+using helio::planning::test::spec_for;
 
 namespace {
 
-LatticeSpec spec_for(double r, double z0, int nz) {
-  LatticeSpec s;
-  s.resolution_m = r;
-  s.z_min_m = z0;
-  s.z_max_m = z0 + (nz - 1) * r;
-  return s;
-}
-
-/// Independent edges: a move from a free cell is an edge iff every cell of its bounding box is
-/// inside and free; it costs its length in cells.
+/// Independent edges (dijkstra.hpp's cell_edges) over the GridEnv's cells.
 template <class Relax>
 void cell_edges(const GridEnv& env, int nx, int ny, int nz, std::size_t u, Relax&& relax) {
-  const int x = int(u % nx), y = int(u / nx % ny), z = int(u / nx / ny);
-  auto free_cell = [&](int i, int j, int k) {
-    return i >= 0 && j >= 0 && k >= 0 && i < nx && j < ny && k < nz && !env.is_occupied(i, j, k);
-  };
-  if (!free_cell(x, y, z)) return;
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        if (!dx && !dy && !dz) continue;
-        bool ok = true;
-        for (int a = 0; a <= (dz != 0) && ok; ++a)
-          for (int b = 0; b <= (dy != 0) && ok; ++b)
-            for (int c = 0; c <= (dx != 0) && ok; ++c)
-              ok = free_cell(x + c * dx, y + b * dy, z + a * dz);
-        if (ok)
-          relax(std::size_t((z + dz) * ny + (y + dy)) * nx + std::size_t(x + dx),
-                std::sqrt(double(dx * dx + dy * dy + dz * dz)));
-      }
+  helio::planning::test::cell_edges(
+      nx, ny, nz, [&](int i, int j, int k) { return !env.is_occupied(i, j, k); }, u, relax);
 }
 
 /// Random boxes (walls, pillars, slabs: long jumps and wall ends) plus random single cells.

@@ -13,16 +13,9 @@
 
 using namespace helio::planning;
 using helio::planning::test::GridEnv;
+using helio::planning::test::spec_for;
 
 namespace {
-
-LatticeSpec spec_for(double r, double z0, int nz) {
-  LatticeSpec s;
-  s.resolution_m = r;
-  s.z_min_m = z0;
-  s.z_max_m = z0 + (nz - 1) * r;
-  return s;
-}
 
 /// Independent rule: a move from (i,j,k) by (dx,dy,dz) is allowed iff every cell
 /// (i + a dx, j + b dy, k + c dz), a, b, c in {0, 1}, is inside and free.
