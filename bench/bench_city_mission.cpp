@@ -8,6 +8,7 @@
 //   build/bench/bench_city_mission --city /tmp/monaco_city [--atlas DIR] [--region 1000]
 //       [--resolution 2] [--band 40,120] [--margin 200] [--departure 2024-06-21T10:00:00Z]
 //       [--planners energy_optimal,astar] [--max-open-tiles 16] [--speed 12]
+//       [--time-model static|exact] [--battery J] [--max-flight-time S]
 //
 // Heights: start and goal at the middle of the band above their tile's origin (its ground).
 #include "helio/app/city_environment.hpp"
@@ -36,6 +37,9 @@ struct Options {
   double resolution = 2, z_min = 40, z_max = 120, region = 0, margin = 0;
   std::size_t max_open_tiles = 16;
   double speed = 12;  // m/s; slower: longer flights over the same box
+  std::string time_model = "static";
+  double battery_j = 1e7;        // the search, not the battery, is measured (Static)
+  double max_flight_time_s = 0;  // the Exact model's horizon (0: from the battery)
 };
 
 double peak_rss_mib() {
@@ -77,6 +81,12 @@ Options parse(int argc, char** argv) {
       o.max_open_tiles = std::stoul(v);
     else if (k == "--speed")
       o.speed = std::stod(v);
+    else if (k == "--time-model")
+      o.time_model = v;
+    else if (k == "--battery")
+      o.battery_j = std::stod(v);
+    else if (k == "--max-flight-time")
+      o.max_flight_time_s = std::stod(v);
     else if (k == "--band") {
       const auto b = split(v);
       if (b.size() != 2) throw std::runtime_error("--band: give ZMIN,ZMAX");
@@ -87,6 +97,8 @@ Options parse(int argc, char** argv) {
     }
   }
   if (o.city.empty()) throw std::runtime_error("--city DIR is required");
+  if (o.time_model != "static" && o.time_model != "exact")
+    throw std::runtime_error("--time-model: static or exact");
   return o;
 }
 
@@ -199,11 +211,13 @@ int run(const Options& o) {
   req.departure = co.use.departure.value();
   req.vehicle.z_min_m = o.z_min;
   req.vehicle.z_max_m = o.z_max;
-  req.vehicle.battery_capacity_j = 1e7;  // the search, not the battery, is measured
+  req.vehicle.battery_capacity_j = o.battery_j;
   req.vehicle.speed_mps = o.speed;
   req.resolution_m = o.resolution;
-  req.time_model = planning::TimeModel::Static;
+  req.time_model =
+      o.time_model == "exact" ? planning::TimeModel::Exact : planning::TimeModel::Static;
   req.limits.max_planning_time_s = 600;
+  req.limits.max_flight_time_s = o.max_flight_time_s;
   const Eigen::AlignedBox3d b = env->bounds();
   std::printf(
       "city %s: %zu tiles, %s; frame tile %s; box %.0f x %.0f m; mission %.0f m "

@@ -36,6 +36,9 @@ struct MoveTable {
   std::array<std::int64_t, 26> off{};  // flat index step
   std::array<int, 26> dx{}, dy{}, dz{};
   std::array<int, 26> kind{};  // 0 straight, 1 face diagonal, 2 cube diagonal
+  // of_kind[k]: the moves of kind k. The search relaxes straight moves first, then face and
+  // cube diagonals, so one expansion pushes its successors in ascending g (see BucketQueue).
+  std::array<std::uint32_t, 3> of_kind{};
   // within[d]: the moves whose non-zero components are a subset of d's, with d's signs (d
   // itself included). The canonical successors after arriving by d, diagonal first.
   std::array<std::uint32_t, 26> within{};
@@ -55,6 +58,7 @@ struct MoveTable {
     t.dy[m] = mv.dy;
     t.dz[m] = mv.dz;
     t.kind[m] = std::abs(mv.dx) + std::abs(mv.dy) + std::abs(mv.dz) - 1;
+    t.of_kind[static_cast<std::size_t>(t.kind[m])] |= 1u << m;
   }
   for (int d = 0; d < 26; ++d)
     for (int e = 0; e < 26; ++e) {
@@ -73,7 +77,7 @@ struct MoveTable {
 /// heuristic is itself a move count (c cube diagonals, b - c face diagonals, a - b straight
 /// moves for sorted |d| = a >= b >= c), so for w = 1 f is path_cells() of summed counts and two
 /// nodes with equal f as real numbers get equal doubles: ties are exact, and the queue's
-/// deeper-first rule among them is well defined.
+/// dive among them (BucketQueue) is well defined.
 [[gnu::always_inline]] inline double octile_f(const MoveCounts& n, int dx, int dy, int dz,
                                               double w) {
   int a = dx < 0 ? -dx : dx, b = dy < 0 ? -dy : dy, c = dz < 0 ? -dz : dz;
@@ -92,6 +96,12 @@ struct MoveTable {
   std::uint32_t out = 0;
   for (; in; in &= in - 1) out |= t.within[std::countr_zero(in)];
   return out;
+}
+
+/// Equal move counts, i.e. exactly equal lengths (written out: std::array's == became a
+/// memcmp call in the hot loop).
+[[gnu::always_inline]] inline bool same_counts(const MoveCounts& a, const MoveCounts& b) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
 }
 
 /// The path from s to goal, following each node's recorded incoming move backwards.
@@ -121,16 +131,6 @@ struct Entry {
 struct Later {
   bool operator()(const Entry& a, const Entry& b) const {
     return a.f > b.f || (a.f == b.f && a.g > b.g);
-  }
-};
-
-/// Deeper-first heap order on (f, g): among equal f the larger g comes out first. At equal f
-/// the nodes nearer the goal go first, so in open space the search dives along one optimal
-/// path instead of expanding every node of the region of optimal paths (all of equal f under
-/// the octile heuristic) before the goal, which is the last of them in (f, g) order.
-struct DeeperLater {
-  bool operator()(const Entry& a, const Entry& b) const {
-    return a.f > b.f || (a.f == b.f && a.g < b.g);
   }
 };
 
@@ -167,10 +167,20 @@ class RadixQueue {
 
 /// Bucket queue over f for a monotone search: bucket b holds keys in [b*width, (b+1)*width), a
 /// circular array of them covers the largest step f can take in one relaxation, and the bucket
-/// being popped is a binary heap on (f, then g), so the order is exactly (f, g)-lexicographic
-/// while pushes into later buckets are appends. The order on g among equal f is what canonical
-/// pruning needs: every optimal predecessor of a node (smaller g, f no larger) is expanded
-/// before the node itself, so the node's set of optimal incoming moves is complete.
+/// being popped is a binary heap on (f, then smaller g), so pops are in exact f order while
+/// pushes into later buckets are appends.
+///
+/// Ties in f: a dive. Entries pushed at the f last popped from the heap (top_f_) go on a stack
+/// (top_) when they are no shallower than its top, and the stack is popped before any heap entry
+/// of that f. The search pushes each expansion's successors in ascending g, and they are deeper
+/// than the expanded node, which was the stack's deepest: so the stack stays sorted, pops are
+/// deepest first, and on a plateau of equal f (every node of the region of optimal paths in
+/// open space, under the octile heuristic) the search follows one optimal path down to the goal
+/// instead of expanding the plateau shallow first. Both stack operations are O(1); a heap on
+/// (f, larger g) would sift each such push up to its root. Among equal f the order is thus not
+/// (f, g)-lexicographic; A* needs only f order, and the canonical pruning, which needs every
+/// optimal way into a node, gets the ways in found after the node's expansion through
+/// re-expansions (ShortestPathSearch::search).
 /// f never decreases by more than rounding for a consistent heuristic with weight <= 1; smaller
 /// keys are clamped to the current bucket (as the radix heap does), which only a weighted
 /// search (w > 1, not exact anyway) can cause.
@@ -183,28 +193,48 @@ class BucketQueue {
   }
   bool empty() const { return size_ == 0; }
   void push(double f, double g, std::uint32_t v, std::uint32_t redo = 0) {
+    ++size_;
+    if (f == top_f_ && (top_.empty() || g >= top_.back().g)) {
+      top_.push_back(Entry{f, g, v, redo});  // the dive (see above)
+      return;
+    }
     std::int64_t b = static_cast<std::int64_t>(f * inv_width_);
-    if (size_ == 0 && current_.empty()) cur_ = b;  // first push, or restart after draining
+    if (size_ == 1 && current_.empty()) cur_ = b;  // first push, or restart after draining
     if (b <= cur_) {
       current_.push_back(Entry{f, g, v, redo});
-      std::push_heap(current_.begin(), current_.end(), DeeperLater{});
+      std::push_heap(current_.begin(), current_.end(), Later{});
     } else {
       buckets_[static_cast<std::size_t>(b) & mask_].push_back(Entry{f, g, v, redo});
     }
-    ++size_;
   }
   Entry pop() {
+    --size_;
+    // top_ (f == top_f_, ascending g) is never behind the later buckets: top_f_ was popped from
+    // the current one. It goes before the current heap's entries of equal f.
+    if (!top_.empty() && (current_.empty() || top_.back().f <= current_.front().f)) {
+      const Entry e = top_.back();
+      top_.pop_back();
+      return e;
+    }
     while (current_.empty()) {
       ++cur_;
       auto& next = buckets_[static_cast<std::size_t>(cur_) & mask_];
       if (next.empty()) continue;
       current_.swap(next);
-      std::make_heap(current_.begin(), current_.end(), DeeperLater{});
+      std::make_heap(current_.begin(), current_.end(), Later{});
     }
-    std::pop_heap(current_.begin(), current_.end(), DeeperLater{});
+    std::pop_heap(current_.begin(), current_.end(), Later{});
     const Entry e = current_.back();
     current_.pop_back();
-    --size_;
+    if (e.f != top_f_) {
+      // A smaller f than top_'s (only a weighted search makes one): top_ back into the heap.
+      for (const Entry& t : top_) {
+        current_.push_back(t);
+        std::push_heap(current_.begin(), current_.end(), Later{});
+      }
+      top_.clear();
+      top_f_ = e.f;
+    }
     return e;
   }
 
@@ -213,6 +243,9 @@ class BucketQueue {
   std::vector<std::vector<Entry>> buckets_;
   std::size_t mask_ = 0;
   std::vector<Entry> current_;
+  // The dive's stack: entries of f == top_f_ (the f last popped from current_), g ascending.
+  std::vector<Entry> top_;
+  double top_f_ = std::numeric_limits<double>::quiet_NaN();
   std::int64_t cur_ = 0;
   std::size_t size_ = 0;
 };
@@ -235,6 +268,9 @@ GridPath ShortestPathSearch::run(std::uint32_t s, std::uint32_t g, QueueKind que
                                  std::size_t max_expansions, double w, bool canonical) {
   // The pruning needs (f, g) order and a consistent heuristic; the radix heap orders by f only.
   prune_ = canonical && w <= 1.0 && queue != QueueKind::Radix;
+  // Only the bucket queue's dive can close a node before an equally short way in
+  // is known: the binary heap pops smaller g first, and with w = 0 (Dijkstra) f is g.
+  late_ways_in_ = prune_ && queue == QueueKind::Bucket && w > 0;
   if (queue == QueueKind::Bucket) {
     // Keys are in cells. Largest rise of f in one move: the move's length plus w times the
     // heuristic's change (at most the move's length), i.e. (1 + w) * sqrt(3).
@@ -321,43 +357,46 @@ GridPath ShortestPathSearch::search(std::uint32_t s, std::uint32_t goal, std::si
       mask = canonical_successors(dirs[u], mt);
       dirs[u] |= kPrunedBit;
     }
-    out.generated += static_cast<std::size_t>(std::popcount(mask));
     // Relax each successor v = u + move m; equal move counts record another optimal way in.
-    while (mask) {
-      const int m = std::countr_zero(mask);
-      mask &= mask - 1;
-      const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + mt.off[m]);
-      const std::uint8_t sv = state[v];
-      if (sv == closed && !prune_) continue;
-      MoveCounts nv = nu;
-      ++nv[static_cast<std::size_t>(mt.kind[m])];
-      if (sv == closed) {
-        // The bucket queue pops deeper-first among equal f, so v may have been expanded
-        // before this equally short way in was known. The pruning needs every optimal way
-        // in: queue a re-expansion of v for the canonical successors that move m adds.
-        if ((dirs[v] & kPrunedBit) && nv == counts[v] && !(dirs[v] & (1u << m))) {
-          const std::uint32_t added = mt.within[m] & ~canonical_successors(dirs[v] & kAllMoves, mt);
-          dirs[v] |= 1u << m;
-          if (added)
-            q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w),
-                   path_cells(nv[0], nv[1], nv[2]), v, added);
-        }
-        continue;
-      }
-      const double ng = path_cells(nv[0], nv[1], nv[2]);
-      if (sv == open) {
-        if (nv == counts[v]) {  // an equally short way in (exact: same move counts)
-          dirs[v] |= 1u << m;
+    // Straight moves first, then face and cube diagonals: pushes in ascending g.
+    for (std::size_t kind = 0; kind < 3; ++kind)
+      for (std::uint32_t todo = mask & mt.of_kind[kind]; todo; todo &= todo - 1) {
+        const int m = std::countr_zero(todo);
+        ++out.generated;  // (not std::popcount: baseline x86-64 makes that a libgcc call)
+        const std::uint32_t v = static_cast<std::uint32_t>(std::int64_t(u) + mt.off[m]);
+        const std::uint8_t sv = state[v];
+        if (sv == closed && !late_ways_in_) continue;
+        MoveCounts nv = nu;
+        ++nv[kind];
+        if (sv == closed) {
+          // The bucket queue's dive pops deeper nodes first among equal f, so v may have been
+          // expanded before this equally short way in was known. The pruning needs every optimal
+          // way in: queue a re-expansion of v for the canonical successors that move m adds.
+          // (counts first: its row is prefetched, and it rules out almost every closed v.)
+          if (same_counts(nv, counts[v]) && (dirs[v] & kPrunedBit) && !(dirs[v] & (1u << m))) {
+            const std::uint32_t added =
+                mt.within[m] & ~canonical_successors(dirs[v] & kAllMoves, mt);
+            dirs[v] |= 1u << m;
+            if (added)
+              q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w),
+                     path_cells(nv[0], nv[1], nv[2]), v, added);
+          }
           continue;
         }
-        if (ng >= path_cells(counts[v][0], counts[v][1], counts[v][2])) continue;
+        const double ng = path_cells(nv[0], nv[1], nv[2]);
+        if (sv == open) {
+          if (same_counts(nv, counts[v])) {  // an equally short way in (exact: same move counts)
+            dirs[v] |= 1u << m;
+            continue;
+          }
+          if (ng >= path_cells(counts[v][0], counts[v][1], counts[v][2])) continue;
+        }
+        counts[v] = nv;
+        dirs[v] = 1u << m;
+        state[v] = open;
+        parent[v] = static_cast<std::uint8_t>(m);
+        q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w), ng, v);
       }
-      counts[v] = nv;
-      dirs[v] = 1u << m;
-      state[v] = open;
-      parent[v] = static_cast<std::uint8_t>(m);
-      q.push(octile_f(nv, gx - mt.dx[m], gy - mt.dy[m], gz - mt.dz[m], w), ng, v);
-    }
   }
   if (out.found) {
     const MoveCounts& n = counts[goal];

@@ -261,8 +261,9 @@ TEST(CityMission, ALongFlightSeesTheShadowsOfTheTimesItIsThere) {
   };
   const double departure = test::kFixtureStartUnixS + 2 * 3600 + 50 * 60;  // 10:50
   // astar_heap: of the equally short lattice paths it returns one that passes shadows that
-  // move between the two units' slots, which the check below needs (astar's own deeper-first
-  // choice flies lit streets at both times, so evaluating at departure would not fail there).
+  // move between the two units' slots, which the check below needs (astar's own dive among equal f
+  // picks a path that flies lit streets at both times, so evaluating at departure would not fail
+  // there).
   auto req = mission_request(to_frame(sw), to_frame(ne), "astar_heap");
   req.departure = shadow::UtcTime{departure};
   req.vehicle.speed_mps = 1.0;

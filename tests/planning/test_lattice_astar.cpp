@@ -274,3 +274,27 @@ TEST(AStar, CanonicalPruningStaysExactOnSparseLattices) {
   EXPECT_NEAR(full.cost_m, octile, 1e-9);
   EXPECT_LT(double(pruned.generated), 0.5 * double(full.generated));
 }
+
+// In open space every node of the region of optimal paths has the same f (the octile heuristic
+// is exact there), and the goal is its deepest node. The bucket queue's dive among equal f
+// expands only the nodes of one optimal path; the binary heap, popping equal f smaller g
+// first, expands the region before the goal. Truth: the path's own node count, and the size
+// of the box of nodes between start and goal that the region fills.
+TEST(AStar, OnAPlateauOfEqualFTheBucketQueueDivesAlongOnePath) {
+  GridEnv open(30, 30, 12, 1.0, 5.0);
+  const Lattice lat(open, spec_for(1.0, 5.0, 12));
+  ShortestPathSearch sp(lat);
+  const auto s = lat.index(1, 2, 1), g = lat.index(27, 20, 8);
+  const double octile = 7 * std::sqrt(3.0) + 11 * std::sqrt(2.0) + 8;  // |d| = (26, 18, 7)
+  const auto dive = sp.run(s, g, QueueKind::Bucket);
+  const auto heap = sp.run(s, g, QueueKind::BinaryHeap);
+  ASSERT_TRUE(dive.found && heap.found);
+  EXPECT_NEAR(dive.cost_m, octile, 1e-9);
+  EXPECT_NEAR(heap.cost_m, octile, 1e-9);
+  // 26 moves: 27 nodes, the goal's pop included.
+  EXPECT_EQ(dive.nodes.size(), 27u);
+  EXPECT_EQ(dive.expanded, dive.nodes.size());
+  EXPECT_GT(heap.expanded, 10 * dive.expanded);
+  // Both stay inside the start-goal box (27 x 19 x 8 nodes): no node off an optimal path.
+  EXPECT_LE(heap.expanded, 27u * 19u * 8u);
+}

@@ -44,17 +44,18 @@ struct GridPath {
 /// putting the more diagonal move first ends in a path of the same length that the pruned
 /// search generates. Near obstacles every successor is generated. That argument needs every
 /// optimal incoming move of a node to have its canonical successors generated: equal lengths
-/// are detected exactly (move counts), and since the bucket queue pops deeper-first among
-/// equal f (below), a node may be expanded before an equally short way in is found; that way
-/// in then queues a re-expansion of the node for the successors it adds. Tested against
-/// Dijkstra without pruning.
+/// are detected exactly (move counts), and since the bucket queue dives among equal f (below),
+/// a node may be expanded before an equally short way in is found; that way in then queues a
+/// re-expansion of the node for the successors it adds. Tested against Dijkstra without
+/// pruning.
 ///
-/// Tie order: the bucket queue pops equal f larger g first. Under the octile heuristic every
-/// node of the region of optimal paths between two points in open space has the same f, and
-/// the goal has the largest g among them, so a smaller-g-first order expands that whole region
-/// before the goal; deeper-first dives along one optimal path (bench_bigmap: 2.9x fewer
-/// expansions on the city-like map). The binary heap keeps the (f, smaller g) order of the
-/// textbook baseline.
+/// Tie order: the bucket queue dives. Among equal f, the successors just pushed at the f being
+/// expanded are popped deepest first (a stack), before the older entries of that f, which come
+/// smaller g first. Under the octile heuristic every node of the region of optimal paths
+/// between two points in open space has the same f and the goal is its deepest node, so a
+/// smaller-g-first order expands that whole region before the goal; the dive follows one
+/// optimal path (bench_bigmap: 3x fewer expansions on the city-like map). The binary heap keeps
+/// the (f, smaller g) order of the textbook baseline.
 class ShortestPathSearch {
  public:
   explicit ShortestPathSearch(const Lattice& lattice);
@@ -90,6 +91,7 @@ class ShortestPathSearch {
   ZeroPagedArray<std::uint8_t> parent_move_;  // one optimal way in, for the path
   std::uint8_t gen_ = 0;                      // in [1, 127]; wraps with one clear of state_
   bool prune_ = false;
+  bool late_ways_in_ = false;  // a closed node may still get an equally short way in (run())
 };
 
 /// Greedy line-of-sight shortcutting of a lattice path (path smoothing as in Botea, Mueller &
