@@ -113,6 +113,7 @@ LatticeSpec lattice_spec_for(const PlanRequest& r) {
   s.clearance_m = r.clearance_m;
   s.z_min_m = r.vehicle.z_min_m;
   s.z_max_m = r.vehicle.z_max_m;
+  s.lazy = r.lazy_lattice;
   return s;
 }
 

@@ -7,7 +7,6 @@
 #include "helio/mapping/errors.hpp"
 #include "helio/mapping/georeference.hpp"
 #include "helio/planning/energy_planners.hpp"
-#include "helio/planning/lattice.hpp"
 #include "helio/planning/plan.hpp"
 #include "helio/planning/scenario.hpp"
 
@@ -128,15 +127,9 @@ void plan_on_city(CallContext& c, const planning::MissionScenario& sc) {
       req.vehicle.z_max_m = std::max(req.vehicle.z_max_m, local.z());
     }
   cap_search_time(c, req);
-  planning::LatticeSpec spec = planning::lattice_spec_for(req);
-  spec.lazy = true;
-  std::function<bool(const Eigen::Vector3d&)> blocked;
-  if (req.privacy) {
-    req.privacy->validate("params.privacy");
-    blocked = [pm = &*req.privacy](const Eigen::Vector3d& p) { return pm->no_fly(p); };
-  }
-  const planning::Lattice lattice(*f.env, spec, blocked);
-  const planning::PlanResult r = planning::plan(*f.env, lattice, req);
+  if (req.privacy) req.privacy->validate("params.privacy");  // named as the client sent it
+  req.lazy_lattice = true;
+  const planning::PlanResult r = planning::plan(*f.env, req);
   if (c.budget.expired()) time_limit(c.time_limit_message);
   c.result = planning::summary_json(r, sc.name, req.departure);
   for (auto& v : c.result["path"]) {

@@ -59,6 +59,9 @@ struct PlanRequest {
   VehicleParams vehicle;      ///< Energy model and altitude band z_min..z_max.
   double resolution_m = 5.0;  ///< Lattice spacing, m.
   double clearance_m = 0.0;   ///< Required clearance of lattice nodes, m.
+  /// Evaluate the lattice's blocks as the search reaches them (LatticeSpec::lazy), so memory
+  /// and set-up follow the region explored, not the box (a mission across a city).
+  bool lazy_lattice = false;
   Objective objective = Objective::Energy;
   std::string planner;  ///< A registry name; "" = default for objective.
   TimeModel time_model = TimeModel::Static;
