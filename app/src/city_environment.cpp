@@ -556,6 +556,9 @@ namespace {
 constexpr double kMaxRoutingErrorM = 0.01;
 /// Sample grid of the city-wide routing fit, per axis.
 constexpr int kCitySamples = 13;
+/// Margin of routing's fast path inside a tile's square, metres: far above the frame's
+/// departure from a map linear in height between the corners (millimetres over a tile).
+constexpr double kSureInsideM = 1.0;
 
 /// out = sum_k c_k basis_k(p - centre): the quadratic map of TileConversion, fitted to pairs.
 struct QuadraticMap {
@@ -610,6 +613,10 @@ struct CityMissionEnvironment::Fits {
   mapping::Georeference frame;
   QuadraticMap city_to_crs;                   // routing guess
   std::vector<QuadraticMap> to_crs, to_tile;  // per tile
+  // Routing's fast path: per tile, a box of frame xy whose points (at heights z_lo..z_hi) are
+  // inside the tile's square by more than kSureInsideM, where route() needs no fit.
+  std::vector<Eigen::AlignedBox2d> surely_inside;
+  double z_lo = 0, z_hi = 0;
   Fits(const std::string& c, const mapping::GeoPoint& o) : crs(c), origin(o), frame(c, o) {}
 };
 
@@ -637,7 +644,7 @@ QuadraticMap fit_to_crs(const mapping::Georeference& frame, const Eigen::Aligned
 CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnvironment> city,
                                                std::size_t frame_tile,
                                                std::optional<Eigen::AlignedBox3d> box)
-    : city_(std::move(city)), frame_tile_(frame_tile) {
+    : city_(std::move(city)), frame_tile_(frame_tile), last_tile_(frame_tile) {
   if (!city_) throw RangeError("city mission: no city");
   const mapping::CityManifest& m = city_->manifest();
   if (frame_tile_ >= m.tiles.size()) throw RangeError("city mission: frame tile out of range");
@@ -676,13 +683,32 @@ CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnviron
     if (!(err <= kMaxConversionErrorM))
       throw CrsError(what + ": frame -> tile conversion is " + std::to_string(err) +
                      " m from PROJ's");
+    // The square's corners in the frame (a quadrilateral turned by the meridian convergence,
+    // leaning a little with height): the box inside all its sides, shrunk by the margin.
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    Eigen::AlignedBox2d inside(Eigen::Vector2d::Constant(-kInf), Eigen::Vector2d::Constant(kInf));
     for (int c = 0; c < 4; ++c)
       for (const double z : {cb.min().z(), cb.max().z()}) {
         const Eigen::Vector2d q =
             tile.bounds.corner(static_cast<Eigen::AlignedBox2d::CornerType>(c));
-        b.extend(fits->frame.to_local({q.x(), q.y(), z}));
+        const Eigen::Vector3d l = fits->frame.to_local({q.x(), q.y(), z});
+        b.extend(l);
+        // Corner c is bit 0: x max, bit 1: y max (Eigen's order).
+        if (c & 1)
+          inside.max().x() = std::min(inside.max().x(), l.x());
+        else
+          inside.min().x() = std::max(inside.min().x(), l.x());
+        if (c & 2)
+          inside.max().y() = std::min(inside.max().y(), l.y());
+        else
+          inside.min().y() = std::max(inside.min().y(), l.y());
       }
+    inside.min().array() += kSureInsideM;
+    inside.max().array() -= kSureInsideM;
+    fits->surely_inside.push_back(inside);
   }
+  fits->z_lo = cb.min().z();
+  fits->z_hi = cb.max().z();
   if (box) {
     b = b.intersection(*box);
     if (b.isEmpty() || (b.sizes().array() <= 0).any())
@@ -696,7 +722,11 @@ CityMissionEnvironment::CityMissionEnvironment(std::shared_ptr<const CityEnviron
                                                std::size_t frame_tile,
                                                std::shared_ptr<const Fits> fits,
                                                const Eigen::AlignedBox3d& bounds)
-    : city_(std::move(city)), frame_tile_(frame_tile), fits_(std::move(fits)), bounds_(bounds) {}
+    : city_(std::move(city)),
+      frame_tile_(frame_tile),
+      fits_(std::move(fits)),
+      bounds_(bounds),
+      last_tile_(frame_tile) {}
 
 CityMissionEnvironment::~CityMissionEnvironment() = default;
 
@@ -716,6 +746,16 @@ Eigen::Vector3d CityMissionEnvironment::from_crs(const Eigen::Vector3d& crs) con
 }
 
 CityMissionEnvironment::Routed CityMissionEnvironment::route(const Eigen::Vector3d& p) const {
+  const auto in_tile = [&](std::size_t t) -> Routed {
+    if (t == frame_tile_) return {t, p};
+    return {t, fits_->to_tile[t](p)};
+  };
+  // Fast path: searches query long runs of points in one tile. Well inside the last tile's
+  // square the fits below would route there too.
+  const std::size_t last = last_tile_.load(std::memory_order_relaxed);
+  if (p.z() >= fits_->z_lo && p.z() <= fits_->z_hi &&
+      fits_->surely_inside[last].contains(p.head<2>()))
+    return in_tile(last);
   const Eigen::Vector3d guess = fits_->city_to_crs(p);
   auto tile = city_->tile_at(guess.x(), guess.y());
   if (!tile) return {kNoTile, p};
@@ -725,8 +765,8 @@ CityMissionEnvironment::Routed CityMissionEnvironment::route(const Eigen::Vector
     if (!t2) return {kNoTile, p};
     tile = t2;
   }
-  if (*tile == frame_tile_) return {*tile, p};
-  return {*tile, fits_->to_tile[*tile](p)};
+  last_tile_.store(*tile, std::memory_order_relaxed);
+  return in_tile(*tile);
 }
 
 std::optional<Eigen::Vector3d> CityMissionEnvironment::to_crs(const Eigen::Vector3d& p) const {

@@ -30,6 +30,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <filesystem>
@@ -232,6 +233,9 @@ class CityMissionEnvironment final : public shadow::Environment {
   std::size_t frame_tile_ = 0;
   std::shared_ptr<const Fits> fits_;
   Eigen::AlignedBox3d bounds_;
+  // The tile route() last found (a hint for its fast path; any value is valid, so relaxed
+  // loads and stores are enough when several threads share this environment).
+  mutable std::atomic<std::size_t> last_tile_{0};
 };
 
 /// Why a flight from `departure` lasting up to `horizon_s` (0: the departure only) cannot be
