@@ -226,19 +226,27 @@ double time_lower_bound_s(const Lattice& lat, const VehicleParams& p, std::uint3
 
 namespace {
 
-/// A* lower bound on the energy still to spend (Hart, Nilsson & Raphael 1968), when no move can
-/// gain: h(v) = max(0, k_h * H(v) + k_z * (z_g - z_v)) with H the 2D octile distance to the
-/// goal. It is consistent when every move m costs at least k_h * dh_m + k_z * dz_m in full sun
-/// (H changes by at most dh_m per move): k_h is the least cost per metre of a level move and
-/// k_z a slope that fits every climbing and descending move under that bound. Descents are
-/// cheaper than cruise, so one cost per metre for all moves would be a weak bound (it was:
-/// the whole Berlin lattice was expanded). With k_h = 0 it is 0 (Dijkstra).
+/// A* lower bound on the energy still to spend (Hart, Nilsson & Raphael 1968):
+/// h(v) = k_h * H(v) + k_z * (z_g - z_v) with H the 2D octile distance to the goal. It is
+/// consistent when every move m costs at least k_h * dh_m + k_z * dz_m in full sun (H changes
+/// by at most dh_m per move): k_h is the least cost per metre of a level move and k_z a slope
+/// that fits every climbing and descending move under that bound. Descents are cheaper than
+/// cruise, so one cost per metre for all moves would be a weak bound (it was: the whole Berlin
+/// lattice was expanded). When no move can gain, h is clipped at 0 (0 is consistent then).
+/// When a move can gain (a descent in the sun harvesting more than it uses) h is not clipped
+/// and still consistent, which is all the search needs: its key b - h never increases along a
+/// move (min(cap, b - c) - h(v) <= b - c - h(v) <= b - h(u)), so the first pop of a node is
+/// final even with gains and the battery's cap. Only when no such line fits (a level move can
+/// gain, or the solar power is not the constant one the bound assumes) is h = 0 and the search
+/// label-correcting (Dijkstra with re-expansions).
 class EnergyBound {
  public:
   EnergyBound(const Lattice& lat, const EdgeModel& em, const VehicleParams& p, std::uint32_t g)
       : lat_(lat), goal_cell_(lat.coords(g)) {
-    // Edges can gain energy only if harvest can exceed consumption on some move.
-    gains_possible_ = p.solar_source != SolarSource::Constant;
+    // Edges can gain energy only if harvest can exceed consumption on some move. least[] is a
+    // lower bound on a move's cost only for the constant solar power.
+    const bool constant_sun = p.solar_source == SolarSource::Constant;
+    gains_possible_ = !constant_sun;
     std::array<double, 26> least{}, move_dh{}, move_dz{};
     for (int m = 0; m < 26; ++m) {
       const auto& mv = lattice_moves()[m];
@@ -259,21 +267,23 @@ class EnergyBound {
       else
         z_lo = std::max(z_lo, slope);
     }
-    if (gains_possible_ || !(k_h_ > 0) || z_lo > z_hi)
+    if (!constant_sun || !(k_h_ > 0) || z_lo > z_hi)
       k_h_ = 0;  // no usable bound: Dijkstra (label-correcting with gains)
     else
       k_z_ = std::clamp(0.0, z_lo, z_hi);
   }
 
-  /// Whether some move can gain energy (then the search is label-correcting, and h = 0).
-  bool gains_possible() const { return gains_possible_; }
+  /// Whether the first pop of a node is final (no gains, or a consistent bound; see above).
+  /// Otherwise the search re-expands a node whenever its battery strictly improves.
+  bool label_setting() const { return !gains_possible_ || k_h_ > 0; }
 
   double operator()(std::uint32_t v) const {
     if (k_h_ == 0) return 0.0;
     const Eigen::Vector3i d = goal_cell_ - lat_.coords(v);
     const int ax = std::abs(d.x()), ay = std::abs(d.y());
     const double octile_2d = std::max(ax, ay) + (std::sqrt(2.0) - 1) * std::min(ax, ay);
-    return std::max(0.0, lat_.resolution() * (k_h_ * octile_2d + k_z_ * d.z()));
+    const double bound = lat_.resolution() * (k_h_ * octile_2d + k_z_ * d.z());
+    return gains_possible_ ? bound : std::max(0.0, bound);
   }
 
  private:
@@ -284,10 +294,10 @@ class EnergyBound {
 };
 
 /// Static-time energy-optimal search: one best battery per node, max (battery - h) first. With
-/// non-negative net costs this is Dijkstra/A* for the monotone, non-increasing edge functions
-/// b -> min(cap, b - c): the first pop of the goal is optimal. With gains it is a
-/// label-correcting search: a node is re-expanded whenever its battery strictly improves;
-/// battery values are bounded by the capacity.
+/// a consistent h (EnergyBound; always when no move gains) this is A* for the monotone edge
+/// functions b -> min(cap, b - c): the first pop of the goal is optimal. Otherwise (h = 0 with
+/// gains) it is a label-correcting search: a node is re-expanded whenever its battery strictly
+/// improves; battery values are bounded by the capacity.
 LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& env, std::uint32_t s,
                                 std::uint32_t g, const EnergySearchConfig& c) {
   const Clock clock(c.max_planning_time_s);
@@ -310,7 +320,7 @@ LabelPath energy_optimal_static(const Lattice& lat, const shadow::Environment& e
     const Label L = labels[id];
     if (best_label[L.node] != id) continue;  // superseded
     ++expanded;
-    if (L.node == g && !h.gains_possible()) break;
+    if (L.node == g && h.label_setting()) break;
     if (labels.size() >= c.max_labels || clock.expired())
       return stopped(SearchOutcome::LimitHit, expanded, labels.size());
     std::uint32_t mask = lat.move_mask(L.node);

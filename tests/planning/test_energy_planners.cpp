@@ -189,8 +189,11 @@ Instance random_instance(std::mt19937& rng, int nx, int ny, int nz) {
   in.p.power_descent_w = 2;
   in.p.panel.efficiency = 1;
   in.p.panel.area_m2 = 1;
-  // Half of the instances harvest more than they consume in the sun (negative edge costs).
-  in.p.panel.irradiance_w_m2 = std::uniform_int_distribution<int>(0, 1)(rng) ? 3.6 : 1.7;
+  // A third of the instances harvest more than they consume in the sun on every move, a third
+  // only on descents (2.5 W against 2 W descending and 3 W level: the energy bound stays
+  // usable there), a third on none (negative edge costs in the first two).
+  constexpr double kIrradiance[] = {1.7, 2.5, 3.6};
+  in.p.panel.irradiance_w_m2 = kIrradiance[std::uniform_int_distribution<int>(0, 2)(rng)];
   in.p.battery_capacity_j = 20;
   in.p.battery_min_j = std::uniform_real_distribution<double>(2, 10)(rng);
   in.p.battery_initial_j = std::uniform_real_distribution<double>(in.p.battery_min_j + 3, 20)(rng);
@@ -242,7 +245,7 @@ std::pair<int, int> random_ends(std::mt19937& rng, const GridEnv& env, const Ins
 
 TEST(EnergyPlanners, StaticSunMatchesBruteForce) {
   std::mt19937 rng(2024);
-  int found_energy = 0, found_time = 0, with_gain = 0;
+  int found_energy = 0, found_time = 0, with_gain = 0, descents_gain = 0;
   for (int trial = 0; trial < 200; ++trial) {
     Instance in = random_instance(rng, 6, 6, 3);
     GridEnv env(in.nx, in.ny, in.nz, in.r, in.z0);
@@ -250,6 +253,8 @@ TEST(EnergyPlanners, StaticSunMatchesBruteForce) {
     const Lattice lat(env, spec_of(in));
     const auto [s, g] = random_ends(rng, env, in);
     if (in.p.panel.irradiance_w_m2 > 3) ++with_gain;
+    const double sun_w = in.p.panel.irradiance_w_m2;  // efficiency 1, area 1 m^2
+    if (sun_w > in.p.power_descent_w && sun_w < in.p.power_cruise_w) ++descents_gain;
 
     const double want_e = value_iteration_static(env, in, s, g);
     const auto e = energy_optimal(lat, env, s, g, config_of(in, TimeModel::Static));
@@ -278,7 +283,8 @@ TEST(EnergyPlanners, StaticSunMatchesBruteForce) {
   }
   EXPECT_GT(found_energy, 60);
   EXPECT_GT(found_time, 60);
-  EXPECT_GT(with_gain, 60);
+  EXPECT_GT(with_gain, 40);
+  EXPECT_GT(descents_gain, 40);
 }
 
 TEST(EnergyPlanners, TimeDependentShadowsMatchBruteForce) {
