@@ -227,7 +227,8 @@ class BucketQueue {
     const Entry e = current_.back();
     current_.pop_back();
     if (e.f != top_f_) {
-      // A smaller f than top_'s (only a weighted search makes one): top_ back into the heap.
+      // A new f. top_ is empty unless this f is smaller than its (only a weighted search
+      // makes one): then top_ goes back into the heap.
       for (const Entry& t : top_) {
         current_.push_back(t);
         std::push_heap(current_.begin(), current_.end(), Later{});
